@@ -9,6 +9,15 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod estimate;
+// Temporary until the lead wires the module into the commands.
+#[cfg_attr(not(test), allow(dead_code))]
+mod foxglove;
+// Temporary until the lead wires the module into the commands.
+#[cfg_attr(not(test), allow(dead_code))]
+mod mcaplog;
+// Temporary until the lead wires the module into the commands.
+#[cfg_attr(not(test), allow(dead_code))]
+mod plots;
 
 /// Reinforcement learning of motor primitives with policy gradients.
 #[derive(Debug, Parser)]
