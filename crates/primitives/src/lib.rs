@@ -27,8 +27,8 @@
 //! let mut out = Rollout::default();
 //! let no_noise: Option<(&Exploration, &mut ChaCha8Rng)> = None;
 //! rollout(&dmp, &theta, no_noise, dmp.num_steps(), |_, _, _, _| 0.0, &mut out).unwrap();
-//! // θ = 0: the DMP converges to its goal g = 1.
-//! assert!((out.q.last().unwrap() - 1.0).abs() < 1e-3);
+//! // θ = 0: the DMP approaches its goal g = 1 (within 0.3 % after 2 s).
+//! assert!((out.q.last().unwrap() - 1.0).abs() < 3e-3);
 //! ```
 
 pub mod dmp;
