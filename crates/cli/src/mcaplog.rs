@@ -562,7 +562,11 @@ impl RunLog {
     }
 
     /// Logs an iteration of run `run` on `/<run>/learning/iteration`.
-    pub fn log_iteration_in(&mut self, run: &str, record: &IterationRecord) -> Result<(), LogError> {
+    pub fn log_iteration_in(
+        &mut self,
+        run: &str,
+        record: &IterationRecord,
+    ) -> Result<(), LogError> {
         let ch = self.cached_channel::<IterationRecord>(run_topic(run, ITERATION_TOPIC))?;
         self.write(ch, record.iteration.saturating_mul(NS_PER_S), record)
     }
@@ -666,7 +670,9 @@ impl RunLog {
         }
         drop(file);
         match temp {
-            Some(temp) => temp.persist(&self.path).map_err(|e| self.write_err(e.error)),
+            Some(temp) => temp
+                .persist(&self.path)
+                .map_err(|e| self.write_err(e.error)),
             None => Err(self.write_err("temporary file missing")),
         }
     }
@@ -892,6 +898,7 @@ mod tests {
             log.log_rollout_returns(m, &[1.0, 2.0, m as f64]).unwrap();
         }
         log.log_trajectory(&sample_trajectory(7)).unwrap();
+        assert_eq!(log.path(), path);
         log.finish().unwrap();
     }
 
@@ -939,7 +946,10 @@ mod tests {
                 _ => {}
             }
         }
-        assert_eq!(iteration_times, (0..5).map(|m| m * NS_PER_S).collect::<Vec<_>>());
+        assert_eq!(
+            iteration_times,
+            (0..5).map(|m| m * NS_PER_S).collect::<Vec<_>>()
+        );
         assert_eq!(trajectory_times[3], 30_000_000);
 
         // No temporary file left behind.
@@ -980,6 +990,11 @@ mod tests {
             .unwrap();
         log.log_iteration_in("spline/reach/enac", &sample_iteration(1))
             .unwrap();
+        log.log_joint_state(&JointStateRecord {
+            t: 0.0,
+            positions: vec![0.0, 0.0],
+        })
+        .unwrap();
         log.log_joint_state_in(
             "tball",
             &JointStateRecord {
@@ -990,14 +1005,18 @@ mod tests {
         .unwrap();
         log.finish().unwrap();
         let contents = read_log(&path).unwrap();
-        assert_eq!(contents.runs.len(), 3);
+        assert_eq!(contents.runs.len(), 4);
+        assert_eq!(contents.run("").unwrap().joint_states.len(), 1);
         assert_eq!(contents.run("spline/reach/fd").unwrap().iterations.len(), 1);
-        assert_eq!(contents.run("/spline/reach/enac").unwrap().iterations.len(), 2);
+        assert_eq!(
+            contents.run("/spline/reach/enac").unwrap().iterations.len(),
+            2
+        );
         assert_eq!(
             contents.run("tball").unwrap().joint_states[0].positions,
             vec![0.1, 0.2]
         );
-        assert!(contents.main_run().is_none());
+        assert!(contents.main_run().unwrap().iterations.is_empty());
         assert_eq!(
             contents.message_counts["/spline/reach/enac/learning/iteration"],
             2
