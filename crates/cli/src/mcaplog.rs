@@ -1056,6 +1056,10 @@ mod tests {
         let bytes = std::fs::read(&path).unwrap();
         let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
         assert_eq!(summary.stats.unwrap().message_count, 3);
+        // Chunk CRCs are valid too.
+        let strict = mcap::read::Options::ValidateChunkCrcs.into();
+        let stream = mcap::MessageStream::new_with_options(&bytes, strict).unwrap();
+        assert_eq!(stream.collect::<Result<Vec<_>, _>>().unwrap().len(), 3);
         let contents = read_log(&path).unwrap();
         assert_eq!(contents.main_run().unwrap().iterations.len(), 3);
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
