@@ -1,0 +1,617 @@
+//! Episodic natural actor-critic: constant baseline (Table 5) and
+//! time-variant baseline (Table 6), with an optional block-diagonal Fisher
+//! matrix (Section 5.2).
+//!
+//! As SPEC 3 fixes, F, g, φ (Φ) and r̄ in both tables are **sums** over the M
+//! rollouts (the M in Q only makes sense that way). The Fisher matrix
+//! reported in [`Estimate::fisher`] is the averaged one, F/M.
+
+use crate::linalg::{
+    Cholesky, Lu, axpy, check_finite_matrix, condition_general, condition_symmetric, dot,
+    gemm_abt, pinv_solve_general, pinv_solve_symmetric,
+};
+use crate::{
+    Estimate, EstimatorError, EstimatorKind, Fisher, GradientEstimator, Regularization,
+    RolloutBatch,
+};
+
+/// Default limit on the condition number of the Fisher matrix when no
+/// regularisation is chosen.
+pub const DEFAULT_MAX_CONDITION: f64 = 1e12;
+
+fn check_options(reg: &Regularization, max_condition: f64) -> Result<(), EstimatorError> {
+    reg.validate()?;
+    if !(max_condition >= 1.0) {
+        return Err(EstimatorError::InvalidParameter {
+            name: "max_condition",
+            value: max_condition,
+            reason: "must be >= 1 (use f64::INFINITY to switch the check off)",
+        });
+    }
+    Ok(())
+}
+
+fn resolve_blocks(blocks: &Option<Vec<usize>>, k: usize) -> Result<Vec<usize>, EstimatorError> {
+    match blocks {
+        None => Ok(vec![k]),
+        Some(sizes) => {
+            if sizes.is_empty() || sizes.contains(&0) || sizes.iter().sum::<usize>() != k {
+                Err(EstimatorError::InvalidBlocks {
+                    sizes: sizes.clone(),
+                    num_params: k,
+                })
+            } else {
+                Ok(sizes.clone())
+            }
+        }
+    }
+}
+
+fn check_rollouts(
+    estimator: &'static str,
+    reg: &Regularization,
+    m: usize,
+    n: usize,
+) -> Result<(), EstimatorError> {
+    if m == 0 {
+        return Err(EstimatorError::EmptyBatch);
+    }
+    if reg.is_none() && m < n + 1 {
+        return Err(EstimatorError::NotEnoughRollouts {
+            estimator,
+            needed: n + 1,
+            found: m,
+            num_params: n,
+        });
+    }
+    Ok(())
+}
+
+fn tikhonov_shift(reg: &Regularization, m: usize) -> f64 {
+    match *reg {
+        Regularization::Tikhonov { lambda } => m as f64 * lambda,
+        _ => 0.0,
+    }
+}
+
+/// One eNAC (Table 5) problem: natural gradient w, J0, averaged Fisher and
+/// its condition number.
+struct Table5 {
+    w: Vec<f64>,
+    j0: f64,
+    fisher: Vec<f64>,
+    cond: f64,
+}
+
+/// Solves Table 5 for the parameters `off..off + n` of score sums stored
+/// M×`stride` row-major, with per-rollout returns `returns`.
+fn table5(
+    sums: &[f64],
+    stride: usize,
+    off: usize,
+    n: usize,
+    returns: &[f64],
+    reg: &Regularization,
+    max_condition: f64,
+) -> Result<Table5, EstimatorError> {
+    const F_NAME: &str = "Fisher matrix F (Table 5 line 4)";
+    const S_NAME: &str = "M·F − φφᵀ (Table 5 line 7)";
+    let m = returns.len();
+    let mf = m as f64;
+    // Sufficient statistics, lines 4-7 (sums).
+    let mut f = vec![0.0; n * n];
+    let mut g = vec![0.0; n];
+    let mut phi = vec![0.0; n];
+    let mut rbar = 0.0;
+    for (i, &r) in returns.iter().enumerate() {
+        let t = &sums[i * stride + off..i * stride + off + n];
+        for c in 0..n {
+            let tc = t[c];
+            g[c] += tc * r;
+            phi[c] += tc;
+            for row in c..n {
+                f[row + c * n] += t[row] * tc;
+            }
+        }
+        rbar += r;
+    }
+    for c in 0..n {
+        for row in c + 1..n {
+            f[c + row * n] = f[row + c * n];
+        }
+    }
+    check_finite_matrix(&f, F_NAME)?;
+    let cond = condition_symmetric(&f, n)?;
+    let fisher: Vec<f64> = f.iter().map(|v| v / mf).collect();
+    if let Regularization::PseudoInverse { rcond } = *reg {
+        // Schur complement in J0: (M F − φφᵀ) w = M g − φ r̄, J0 = (r̄ − φᵀw)/M.
+        let mut s = f.clone();
+        for c in 0..n {
+            for row in 0..n {
+                s[row + c * n] = mf * f[row + c * n] - phi[row] * phi[c];
+            }
+        }
+        let rhs: Vec<f64> = g.iter().zip(&phi).map(|(gi, pi)| mf * gi - pi * rbar).collect();
+        let w = pinv_solve_symmetric(&s, n, &rhs, rcond)?;
+        let j0 = (rbar - dot(&phi, &w)) / mf;
+        return Ok(Table5 { w, j0, fisher, cond });
+    }
+    if reg.is_none() && cond > max_condition {
+        return Err(EstimatorError::IllConditioned {
+            matrix: F_NAME,
+            condition_number: cond,
+            limit: max_condition,
+        });
+    }
+    let shift = tikhonov_shift(reg, m);
+    let mut freg = f;
+    for i in 0..n {
+        freg[i + i * n] += shift;
+    }
+    let chol_f = Cholesky::new(&freg, n).ok_or(EstimatorError::SingularMatrix { matrix: F_NAME })?;
+    // S = M F − φφᵀ.
+    let mut s = vec![0.0; n * n];
+    for c in 0..n {
+        for row in 0..n {
+            s[row + c * n] = mf * freg[row + c * n] - phi[row] * phi[c];
+        }
+    }
+    let chol_s = Cholesky::new(&s, n).ok_or(EstimatorError::SingularMatrix { matrix: S_NAME })?;
+    if reg.is_none() {
+        let bound = chol_s.condition_lower_bound();
+        if bound > max_condition {
+            return Err(EstimatorError::IllConditioned {
+                matrix: S_NAME,
+                condition_number: bound,
+                limit: max_condition,
+            });
+        }
+    }
+    // u = F⁻¹g, v = F⁻¹φ, z = S⁻¹φ.
+    let mut u = g;
+    chol_f.solve_in_place(&mut u);
+    let mut v = phi.clone();
+    chol_f.solve_in_place(&mut v);
+    let mut z = phi.clone();
+    chol_s.solve_in_place(&mut z);
+    // Q = M⁻¹(1 + φᵀ S⁻¹ φ); b = Q (r̄ − φᵀ F⁻¹ g)   (line 7)
+    let q = (1.0 + dot(&phi, &z)) / mf;
+    let b = q * (rbar - dot(&phi, &u));
+    // w = F⁻¹(g − φ b) = u − b v                      (line 8)
+    let mut w = u;
+    axpy(&mut w, -b, &v);
+    Ok(Table5 {
+        w,
+        j0: b,
+        fisher,
+        cond,
+    })
+}
+
+/// Episodic natural actor-critic with a constant baseline (Table 5).
+///
+/// With T = Σ_k ψ_k and R = Σ_l a_l r_l per rollout, and sums over the
+/// rollouts: F = Σ T Tᵀ, g = Σ T R, φ = Σ T, r̄ = Σ R;
+/// Q = M⁻¹(1 + φᵀ(M F − φφᵀ)⁻¹φ), b = Q(r̄ − φᵀF⁻¹g), w = F⁻¹(g − φ b).
+/// This equals the least-squares regression of R on [Tᵀ, 1] (Eq. 45); b is
+/// the fitted J0 (Eq. 44).
+///
+/// With [`block_diagonal`](Self::block_diagonal), the Fisher matrix is taken
+/// as block-diagonal (one block per DOF, Section 5.2) and each block is
+/// solved as its own Table 5 problem with its own J0.
+///
+/// # Example
+/// ```
+/// use motorskill_estimators::{Enac, GradientEstimator, RolloutBatch};
+/// // Returns exactly linear in the score sums: R = 2 T + 5.
+/// let mut batch = RolloutBatch::new(1, 1);
+/// for t in [-1.0, 0.5, 2.0] {
+///     batch.push(&[t], &[2.0 * t + 5.0], None)?;
+/// }
+/// let est = Enac::new().estimate(&batch)?;
+/// assert!((est.gradient[0] - 2.0).abs() < 1e-12);
+/// assert!((est.j0.unwrap() - 5.0).abs() < 1e-12);
+/// # Ok::<(), motorskill_estimators::EstimatorError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Enac {
+    regularization: Regularization,
+    max_condition: f64,
+    blocks: Option<Vec<usize>>,
+}
+
+impl Default for Enac {
+    fn default() -> Self {
+        Self {
+            regularization: Regularization::None,
+            max_condition: DEFAULT_MAX_CONDITION,
+            blocks: None,
+        }
+    }
+}
+
+impl Enac {
+    /// No regularisation, condition limit [`DEFAULT_MAX_CONDITION`], full
+    /// Fisher matrix.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Chooses the regularisation.
+    #[must_use]
+    pub fn regularization(mut self, reg: Regularization) -> Self {
+        self.regularization = reg;
+        self
+    }
+
+    /// Limit on the Fisher condition number without regularisation
+    /// (`f64::INFINITY` switches the check off).
+    #[must_use]
+    pub fn max_condition(mut self, limit: f64) -> Self {
+        self.max_condition = limit;
+        self
+    }
+
+    /// Block-diagonal Fisher matrix with consecutive blocks of these sizes
+    /// (e.g. `vec![10; 7]` for a 7-DOF arm with 10 weights per DOF).
+    #[must_use]
+    pub fn block_diagonal(mut self, sizes: Vec<usize>) -> Self {
+        self.blocks = Some(sizes);
+        self
+    }
+
+    /// Block-diagonal eNAC where each block b has its own returns (as the
+    /// per-DOF rewards of Eq. 53): `block_returns[m * B + b]` is the return
+    /// of rollout m for block b. Without block sizes set, the whole parameter
+    /// vector is one block.
+    pub fn estimate_block_returns(
+        &self,
+        batch: &RolloutBatch,
+        block_returns: &[f64],
+    ) -> Result<Estimate, EstimatorError> {
+        let blocks = resolve_blocks(&self.blocks, batch.num_params())?;
+        let nb = blocks.len();
+        let m = batch.len();
+        if block_returns.len() != m * nb {
+            return Err(EstimatorError::LengthMismatch {
+                what: "block returns",
+                expected: m * nb,
+                found: block_returns.len(),
+            });
+        }
+        if let Some(index) = block_returns.iter().position(|v| !v.is_finite()) {
+            return Err(EstimatorError::NonFinite {
+                what: "block returns",
+                rollout: index / nb.max(1),
+                index: index % nb.max(1),
+            });
+        }
+        let cols: Vec<Vec<f64>> = (0..nb)
+            .map(|b| (0..m).map(|i| block_returns[i * nb + b]).collect())
+            .collect();
+        self.solve_blocks(batch, &blocks, |b| &cols[b])
+    }
+
+    fn solve_blocks<'a>(
+        &self,
+        batch: &RolloutBatch,
+        blocks: &[usize],
+        returns: impl Fn(usize) -> &'a [f64],
+    ) -> Result<Estimate, EstimatorError> {
+        check_options(&self.regularization, self.max_condition)?;
+        let k = batch.num_params();
+        let m = batch.len();
+        let mut gradient = Vec::with_capacity(k);
+        let mut j0s = Vec::with_capacity(blocks.len());
+        let mut fishers = Vec::with_capacity(blocks.len());
+        let mut cond_max = 1.0_f64;
+        let mut off = 0;
+        for (bi, &n) in blocks.iter().enumerate() {
+            check_rollouts("enac", &self.regularization, m, n)?;
+            let sol = table5(
+                batch.score_sums(),
+                k,
+                off,
+                n,
+                returns(bi),
+                &self.regularization,
+                self.max_condition,
+            )?;
+            gradient.extend_from_slice(&sol.w);
+            j0s.push(sol.j0);
+            cond_max = cond_max.max(sol.cond);
+            fishers.push((n, sol.fisher));
+            off += n;
+        }
+        let fisher = if blocks.len() == 1 {
+            let (n, f) = fishers.pop().unwrap_or_default();
+            Fisher::new(n, f)?
+        } else {
+            Fisher::block_diagonal(&fishers)
+        };
+        let condition_number = if blocks.len() == 1 {
+            cond_max
+        } else {
+            condition_symmetric(fisher.as_slice(), k)?
+        };
+        let mut est = Estimate::new(gradient, true);
+        est.j0 = Some(j0s.iter().sum::<f64>() / j0s.len() as f64);
+        est.baselines = j0s;
+        est.fisher = Some(fisher);
+        est.condition_number = Some(condition_number);
+        est.num_rollouts = m;
+        est.mean_return = batch.mean_return();
+        Ok(est)
+    }
+}
+
+impl GradientEstimator for Enac {
+    fn kind(&self) -> EstimatorKind {
+        EstimatorKind::Enac
+    }
+
+    fn min_rollouts(&self, num_params: usize) -> usize {
+        if self.regularization.is_none() {
+            let largest = match &self.blocks {
+                Some(b) => b.iter().copied().max().unwrap_or(num_params),
+                None => num_params,
+            };
+            largest + 1
+        } else {
+            1
+        }
+    }
+
+    fn estimate(&self, batch: &RolloutBatch) -> Result<Estimate, EstimatorError> {
+        if batch.is_empty() {
+            return Err(EstimatorError::EmptyBatch);
+        }
+        let blocks = resolve_blocks(&self.blocks, batch.num_params())?;
+        let returns = batch.returns();
+        self.solve_blocks(batch, &blocks, |_| returns)
+    }
+}
+
+/// One Table 6 problem.
+struct Table6 {
+    w: Vec<f64>,
+    b: Vec<f64>,
+    fisher: Vec<f64>,
+    cond: f64,
+}
+
+fn table6(
+    batch: &RolloutBatch,
+    off: usize,
+    n: usize,
+    reg: &Regularization,
+    max_condition: f64,
+) -> Result<Table6, EstimatorError> {
+    const F_NAME: &str = "Fisher matrix F (Table 6 line 4)";
+    const G_NAME: &str = "M·F − ΦΦᵀ (Table 6 line 7)";
+    let (k, s, m) = (batch.num_params(), batch.num_steps(), batch.len());
+    let mf = m as f64;
+    let total = m * s;
+    let cum = &batch.all_cumulative()[off..];
+    let psi = &batch.all_scores()[off..];
+    // Line 4: F = Σ_m Σ_k c_k ψ_kᵀ, one product over all M·S steps.
+    let mut f = vec![0.0; n * n];
+    gemm_abt(&mut f, n, n, total, cum, psi, k, false);
+    // Line 5: g = Σ_m Σ_k c_k a_k r_k.  Line 6: Φ_h = Σ_m c_h (n×S).
+    // Line 7: r̄_h = Σ_m a_h r_h.
+    let mut g = vec![0.0; n];
+    let mut phi = vec![0.0; n * s];
+    let mut rbar = vec![0.0; s];
+    for r in 0..m {
+        let c = &batch.cumulative_scores(r)[off..];
+        let a = batch.weighted_rewards(r);
+        for step in 0..s {
+            let cs = &c[step * k..step * k + n];
+            axpy(&mut g, a[step], cs);
+            let ph = &mut phi[step * n..(step + 1) * n];
+            for (p, v) in ph.iter_mut().zip(cs) {
+                *p += v;
+            }
+            rbar[step] += a[step];
+        }
+    }
+    check_finite_matrix(&f, F_NAME)?;
+    let cond = condition_general(&f, n)?;
+    let fisher: Vec<f64> = f.iter().map(|v| v / mf).collect();
+    let phi_t = |x: &[f64], out: &mut [f64]| {
+        // out (S) = Φᵀ x
+        for (step, o) in out.iter_mut().enumerate() {
+            *o = dot(&phi[step * n..(step + 1) * n], x);
+        }
+    };
+    let phi_mul = |y: &[f64], out: &mut [f64]| {
+        // out (n) = Φ y
+        out.iter_mut().for_each(|v| *v = 0.0);
+        for (step, &yk) in y.iter().enumerate() {
+            axpy(out, yk, &phi[step * n..(step + 1) * n]);
+        }
+    };
+    // G = M F − Φ Φᵀ (n×n), Φ Φᵀ = Σ_h φ_h φ_hᵀ.
+    let mut ppt = vec![0.0; n * n];
+    gemm_abt(&mut ppt, n, n, s, &phi, &phi, n, false);
+    if let Regularization::PseudoInverse { rcond } = *reg {
+        // Schur complement in the baselines: G w = M g − Φ r̄, b = (r̄ − Φᵀw)/M.
+        let gm: Vec<f64> = f.iter().zip(&ppt).map(|(fi, pi)| mf * fi - pi).collect();
+        let mut pr = vec![0.0; n];
+        phi_mul(&rbar, &mut pr);
+        let rhs: Vec<f64> = g.iter().zip(&pr).map(|(gi, p)| mf * gi - p).collect();
+        let w = pinv_solve_general(&gm, n, &rhs, rcond)?;
+        let mut b = vec![0.0; s];
+        phi_t(&w, &mut b);
+        for (bk, rk) in b.iter_mut().zip(&rbar) {
+            *bk = (rk - *bk) / mf;
+        }
+        return Ok(Table6 { w, b, fisher, cond });
+    }
+    if reg.is_none() && cond > max_condition {
+        return Err(EstimatorError::IllConditioned {
+            matrix: F_NAME,
+            condition_number: cond,
+            limit: max_condition,
+        });
+    }
+    let shift = tikhonov_shift(reg, m);
+    let mut freg = f;
+    for i in 0..n {
+        freg[i + i * n] += shift;
+    }
+    let lu_f = Lu::new(&freg, n).ok_or(EstimatorError::SingularMatrix { matrix: F_NAME })?;
+    let gm: Vec<f64> = freg.iter().zip(&ppt).map(|(fi, pi)| mf * fi - pi).collect();
+    let lu_g = Lu::new(&gm, n).ok_or(EstimatorError::SingularMatrix { matrix: G_NAME })?;
+    if reg.is_none() {
+        let bound = lu_g.condition_lower_bound();
+        if bound > max_condition {
+            return Err(EstimatorError::IllConditioned {
+                matrix: G_NAME,
+                condition_number: bound,
+                limit: max_condition,
+            });
+        }
+    }
+    // u = F⁻¹ g; v = r̄ − Φᵀ u.
+    let mut u = g.clone();
+    lu_f.solve_in_place(&mut u);
+    let mut v = vec![0.0; s];
+    phi_t(&u, &mut v);
+    for (vk, rk) in v.iter_mut().zip(&rbar) {
+        *vk = rk - *vk;
+    }
+    // b = Q v = M⁻¹ (v + Φᵀ G⁻¹ Φ v)   (Q applied, never formed)
+    let mut z = vec![0.0; n];
+    phi_mul(&v, &mut z);
+    lu_g.solve_in_place(&mut z);
+    let mut b = vec![0.0; s];
+    phi_t(&z, &mut b);
+    for (bk, vk) in b.iter_mut().zip(&v) {
+        *bk = (*bk + vk) / mf;
+    }
+    // w = F⁻¹ (g − Φ b)   (line 8)
+    let mut pb = vec![0.0; n];
+    phi_mul(&b, &mut pb);
+    let mut w: Vec<f64> = g.iter().zip(&pb).map(|(gi, p)| gi - p).collect();
+    lu_f.solve_in_place(&mut w);
+    Ok(Table6 { w, b, fisher, cond })
+}
+
+/// Episodic natural actor-critic with a time-variant baseline (Table 6),
+/// literally: one baseline term b_k per time step (S = H + 1 of them; the
+/// "K" of Table 6 is the number of time steps).
+///
+/// With c_k = Σ_{l≤k} ψ_l and sums over the rollouts:
+/// F = Σ Σ_k c_k ψ_kᵀ (not symmetric: LU with partial pivoting),
+/// g = Σ Σ_k c_k a_k r_k, Φ = [φ_0 … φ_H], φ_h = Σ c_h, r̄_h = Σ a_h r_h;
+/// b = Q(r̄ − ΦᵀF⁻¹g), Q = M⁻¹(I + Φᵀ(M F − ΦΦᵀ)⁻¹Φ), w = F⁻¹(g − Φ b).
+/// The S×S matrix Q is never formed; it is applied to vectors.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnacTv {
+    regularization: Regularization,
+    max_condition: f64,
+    blocks: Option<Vec<usize>>,
+}
+
+impl Default for EnacTv {
+    fn default() -> Self {
+        Self {
+            regularization: Regularization::None,
+            max_condition: DEFAULT_MAX_CONDITION,
+            blocks: None,
+        }
+    }
+}
+
+impl EnacTv {
+    /// No regularisation, condition limit [`DEFAULT_MAX_CONDITION`], full
+    /// Fisher matrix.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Chooses the regularisation.
+    #[must_use]
+    pub fn regularization(mut self, reg: Regularization) -> Self {
+        self.regularization = reg;
+        self
+    }
+
+    /// Limit on the Fisher condition number without regularisation.
+    #[must_use]
+    pub fn max_condition(mut self, limit: f64) -> Self {
+        self.max_condition = limit;
+        self
+    }
+
+    /// Block-diagonal Fisher matrix: each block is its own Table 6 problem
+    /// with its own S baselines.
+    #[must_use]
+    pub fn block_diagonal(mut self, sizes: Vec<usize>) -> Self {
+        self.blocks = Some(sizes);
+        self
+    }
+}
+
+impl GradientEstimator for EnacTv {
+    fn kind(&self) -> EstimatorKind {
+        EstimatorKind::EnacTv
+    }
+
+    fn min_rollouts(&self, num_params: usize) -> usize {
+        if self.regularization.is_none() {
+            let largest = match &self.blocks {
+                Some(b) => b.iter().copied().max().unwrap_or(num_params),
+                None => num_params,
+            };
+            largest + 1
+        } else {
+            1
+        }
+    }
+
+    fn estimate(&self, batch: &RolloutBatch) -> Result<Estimate, EstimatorError> {
+        if batch.is_empty() {
+            return Err(EstimatorError::EmptyBatch);
+        }
+        check_options(&self.regularization, self.max_condition)?;
+        let k = batch.num_params();
+        let m = batch.len();
+        let blocks = resolve_blocks(&self.blocks, k)?;
+        let mut gradient = Vec::with_capacity(k);
+        let mut baselines = Vec::with_capacity(blocks.len() * batch.num_steps());
+        let mut fishers = Vec::with_capacity(blocks.len());
+        let mut j0 = 0.0;
+        let mut cond = 1.0_f64;
+        let mut off = 0;
+        for &n in &blocks {
+            check_rollouts("enac-tv", &self.regularization, m, n)?;
+            let sol = table6(batch, off, n, &self.regularization, self.max_condition)?;
+            gradient.extend_from_slice(&sol.w);
+            j0 += sol.b.iter().sum::<f64>();
+            baselines.extend_from_slice(&sol.b);
+            cond = cond.max(sol.cond);
+            fishers.push((n, sol.fisher));
+            off += n;
+        }
+        let fisher = if blocks.len() == 1 {
+            let (n, f) = fishers.pop().unwrap_or_default();
+            Fisher::new(n, f)?
+        } else {
+            let f = Fisher::block_diagonal(&fishers);
+            cond = condition_general(f.as_slice(), k)?;
+            f
+        };
+        let mut est = Estimate::new(gradient, true);
+        est.j0 = Some(j0 / blocks.len() as f64);
+        est.baselines = baselines;
+        est.fisher = Some(fisher);
+        est.condition_number = Some(cond);
+        est.num_rollouts = m;
+        est.mean_return = batch.mean_return();
+        Ok(est)
+    }
+}
