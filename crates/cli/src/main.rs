@@ -8,18 +8,12 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-mod estimate;
-// Temporary until the lead wires the module into the commands.
-#[cfg_attr(not(test), allow(dead_code))]
-mod foxglove;
-// Temporary until the lead wires the module into the commands.
-#[cfg_attr(not(test), allow(dead_code))]
-mod mcaplog;
-// Temporary until the lead wires the module into the commands.
-#[cfg_attr(not(test), allow(dead_code))]
-mod plots;
+use motorskill_cli::{
+    compare, estimate, learn, optimum, plot_cmd, rollout, tball_cmd,
+};
 
-/// Reinforcement learning of motor primitives with policy gradients.
+/// Reinforcement learning of motor primitives with policy gradients
+/// (Peters & Schaal 2008).
 #[derive(Debug, Parser)]
 #[command(name = "motorskill", version, about, long_about = None)]
 struct Cli {
@@ -29,6 +23,18 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Learn a 1-DOF motor primitive with one estimator (Table 1).
+    Learn(learn::LearnArgs),
+    /// Compare all five estimators on both representations and tasks (Figs. 2-4).
+    Compare(compare::CompareArgs),
+    /// Draw the Fig. 2-4 plots from an MCAP log written by learn or compare.
+    Plot(plot_cmd::PlotArgs),
+    /// Imitate a swing, then learn to hit a ball off a tee with the 7-DOF arm (Section 5.2).
+    Tball(tball_cmd::TballArgs),
+    /// Print the exact optimum θ* of a benchmark (SPEC 2.4).
+    Optimum(optimum::OptimumArgs),
+    /// Run one rollout and write its trajectory as CSV.
+    Rollout(rollout::RolloutArgs),
     /// Estimate a policy gradient from a rollout batch file (SPEC 3.1).
     Estimate(estimate::EstimateArgs),
 }
@@ -36,6 +42,12 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Learn(args) => learn::run(&args),
+        Command::Compare(args) => compare::run(&args),
+        Command::Plot(args) => plot_cmd::run(&args),
+        Command::Tball(args) => tball_cmd::run(&args),
+        Command::Optimum(args) => optimum::run(&args),
+        Command::Rollout(args) => rollout::run(&args),
         Command::Estimate(args) => estimate::run(&args),
     };
     match result {

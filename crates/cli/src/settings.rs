@@ -1,0 +1,238 @@
+//! Settings of a learning run: command-line flags, TOML files and the tuned
+//! defaults, resolved into a [`LearnConfig`].
+//!
+//! Precedence: built-in tuned defaults for the (policy, task, estimator) triple
+//! < `--config FILE` (TOML, unknown keys rejected) < explicit flags.
+
+use anyhow::{Context, Result, bail};
+use motorskill_estimators::{EstimatorKind, Regularization, StepRule};
+use motorskill_primitives::exploration::Exploration;
+use motorskill_sim::benchmark::{PolicyKind, TaskKind};
+use motorskill_sim::learn::LearnConfig;
+use serde::{Deserialize, Serialize};
+
+/// The update rule's kind (Table 1 / Eq. 35).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum StepKind {
+    /// Fixed learning rate: Δθ = α g.
+    Fixed,
+    /// Natural-gradient step bounded in KL: ½ΔθᵀFΔθ = ε (Eq. 35).
+    Kl,
+}
+
+/// Every option of a learning run, fully resolved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSettings {
+    /// Movement representation.
+    pub policy: PolicyKind,
+    /// Task.
+    pub task: TaskKind,
+    /// Estimator name.
+    pub estimator: String,
+    /// Rollouts per update M.
+    pub batch: usize,
+    /// Rollout budget.
+    pub rollouts: usize,
+    /// Exploration standard deviation σ on the accelerations.
+    pub sigma: f64,
+    /// Exploration correlation ρ between steps (0 = white).
+    pub rho: f64,
+    /// Update rule.
+    pub step: StepKind,
+    /// Learning rate α (fixed) or KL bound ε (kl).
+    pub step_size: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Reuse the same random numbers every update (PEGASUS).
+    pub pegasus: bool,
+    /// Perturbation size δ of fd.
+    pub fd_delta: f64,
+    /// Tikhonov λ added to the averaged Fisher matrix (0 = the literal tables).
+    pub ridge: f64,
+    /// Worker threads (0 = all cores). Does not change results.
+    pub threads: usize,
+}
+
+/// Partial settings from a TOML file or flags: every field optional.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PartialSettings {
+    /// See [`RunSettings::policy`].
+    pub policy: Option<PolicyKind>,
+    /// See [`RunSettings::task`].
+    pub task: Option<TaskKind>,
+    /// See [`RunSettings::estimator`].
+    pub estimator: Option<String>,
+    /// See [`RunSettings::batch`].
+    pub batch: Option<usize>,
+    /// See [`RunSettings::rollouts`].
+    pub rollouts: Option<usize>,
+    /// See [`RunSettings::sigma`].
+    pub sigma: Option<f64>,
+    /// See [`RunSettings::rho`].
+    pub rho: Option<f64>,
+    /// See [`RunSettings::step`].
+    pub step: Option<StepKind>,
+    /// See [`RunSettings::step_size`].
+    pub step_size: Option<f64>,
+    /// See [`RunSettings::seed`].
+    pub seed: Option<u64>,
+    /// See [`RunSettings::pegasus`].
+    pub pegasus: Option<bool>,
+    /// See [`RunSettings::fd_delta`].
+    pub fd_delta: Option<f64>,
+    /// See [`RunSettings::ridge`].
+    pub ridge: Option<f64>,
+    /// See [`RunSettings::threads`].
+    pub threads: Option<usize>,
+}
+
+impl PartialSettings {
+    /// Reads a TOML file; unknown keys and wrong types are errors naming the key.
+    pub fn from_toml_file(path: &std::path::Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read config file {}", path.display()))?;
+        toml::from_str(&text)
+            .map_err(|e| anyhow::anyhow!("{}", e.message().trim()))
+            .with_context(|| format!("invalid config file {}", path.display()))
+    }
+
+    /// Overlays `other` on `self` (fields set in `other` win).
+    pub fn overlay(mut self, other: &PartialSettings) -> Self {
+        macro_rules! take {
+            ($($f:ident),*) => { $( if other.$f.is_some() { self.$f = other.$f.clone(); } )* };
+        }
+        take!(
+            policy, task, estimator, batch, rollouts, sigma, rho, step, step_size, seed, pegasus,
+            fd_delta, ridge, threads
+        );
+        self
+    }
+}
+
+/// Tuning of one estimator on one (policy, task): the step rule and size chosen
+/// by the grid search of `motorskill compare` (see BENCHMARKS.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tuning {
+    /// Update rule.
+    pub step: StepKind,
+    /// Its size.
+    pub step_size: f64,
+}
+
+/// Exploration σ per representation (SPEC leaves it open).
+pub fn default_sigma(policy: PolicyKind) -> f64 {
+    match policy {
+        PolicyKind::Dmp => 1.0,
+        PolicyKind::Spline => 1.0,
+    }
+}
+
+/// Default fd perturbation δ per representation (DMP weights are O(10), spline
+/// nodes O(1)).
+pub fn default_fd_delta(policy: PolicyKind) -> f64 {
+    match policy {
+        PolicyKind::Dmp => 1.0,
+        PolicyKind::Spline => 0.01,
+    }
+}
+
+/// The step rule an estimator uses: natural estimators a KL-bounded step
+/// (Eq. 35), vanilla ones and fd a fixed learning rate (Table 1).
+pub fn step_kind(estimator: EstimatorKind) -> StepKind {
+    if estimator.is_natural() {
+        StepKind::Kl
+    } else {
+        StepKind::Fixed
+    }
+}
+
+/// Tuned step sizes (from `motorskill compare`'s grid search at defaults).
+pub fn tuned(policy: PolicyKind, task: TaskKind, estimator: EstimatorKind) -> Tuning {
+    let step_size = crate::tuning::TUNED
+        .iter()
+        .find(|(p, t, e, _)| *p == policy.name() && *t == task.name() && *e == estimator.name())
+        .map(|r| r.3)
+        .unwrap_or(if estimator.is_natural() { 1.0 } else { 1e-3 });
+    Tuning {
+        step: step_kind(estimator),
+        step_size,
+    }
+}
+
+/// Default rollouts per update.
+pub const DEFAULT_BATCH: usize = 20;
+/// Default rollout budget of `learn`.
+pub const DEFAULT_ROLLOUTS: usize = 1000;
+
+impl RunSettings {
+    /// Resolves partial settings: policy, task and estimator default to dmp,
+    /// reach and enac; everything else to the tuned defaults of that triple.
+    pub fn resolve(p: &PartialSettings) -> Result<Self> {
+        let policy = p.policy.unwrap_or(PolicyKind::Dmp);
+        let task = p.task.unwrap_or(TaskKind::Reach);
+        let estimator = p.estimator.clone().unwrap_or_else(|| "enac".into());
+        let kind: EstimatorKind = estimator.parse()?;
+        let tuning = tuned(policy, task, kind);
+        let s = RunSettings {
+            policy,
+            task,
+            estimator,
+            batch: p.batch.unwrap_or(DEFAULT_BATCH),
+            rollouts: p.rollouts.unwrap_or(DEFAULT_ROLLOUTS),
+            sigma: p.sigma.unwrap_or(default_sigma(policy)),
+            rho: p.rho.unwrap_or(0.0),
+            step: p.step.unwrap_or(tuning.step),
+            step_size: p.step_size.unwrap_or(tuning.step_size),
+            seed: p.seed.unwrap_or(0),
+            pegasus: p.pegasus.unwrap_or(false),
+            fd_delta: p.fd_delta.unwrap_or(default_fd_delta(policy)),
+            ridge: p.ridge.unwrap_or(0.0),
+            threads: p.threads.unwrap_or(0),
+        };
+        s.learn_config()?;
+        Ok(s)
+    }
+
+    /// The estimator kind.
+    pub fn estimator_kind(&self) -> Result<EstimatorKind> {
+        Ok(self.estimator.parse()?)
+    }
+
+    /// The library configuration (validated values; the task-dependent checks
+    /// happen in `learn`).
+    pub fn learn_config(&self) -> Result<LearnConfig> {
+        let estimator = self.estimator_kind()?;
+        if !(self.step_size.is_finite() && self.step_size > 0.0) {
+            bail!("invalid step-size {}: must be finite and > 0", self.step_size);
+        }
+        if !(self.ridge.is_finite() && self.ridge >= 0.0) {
+            bail!("invalid ridge {}: must be finite and >= 0", self.ridge);
+        }
+        let exploration = Exploration::ar1(self.sigma, self.rho)?;
+        Ok(LearnConfig {
+            estimator,
+            rollouts_per_update: self.batch,
+            budget: self.rollouts,
+            exploration,
+            step: match self.step {
+                StepKind::Fixed => StepRule::Fixed {
+                    alpha: self.step_size,
+                },
+                StepKind::Kl => StepRule::NaturalKl {
+                    epsilon: self.step_size,
+                },
+            },
+            seed: self.seed,
+            pegasus: self.pegasus,
+            fd_delta: self.fd_delta,
+            regularization: if self.ridge > 0.0 {
+                Regularization::Tikhonov { lambda: self.ridge }
+            } else {
+                Regularization::None
+            },
+        })
+    }
+}
