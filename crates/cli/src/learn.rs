@@ -1,13 +1,322 @@
-//! Placeholder: this command is being written.
+//! `motorskill learn`: one learning run of Table 1 on a 1-DOF benchmark.
 
-use anyhow::{Result, bail};
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
 use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
+use motorskill_sim::learn::{BenchmarkTask, IterationInfo, LearnResult, Observer, learn};
 
-/// Arguments (not yet defined).
+use crate::mcaplog::{IterationRecord, LogError, RunLog, TrajectoryRecord};
+use crate::optimum::{parse_policy, parse_task};
+use crate::settings::{PartialSettings, RunSettings, StepKind};
+
+/// Arguments of `motorskill learn`. Every option may also be set in a TOML
+/// file (`--config`); flags win over the file, the file over the tuned
+/// defaults.
 #[derive(Debug, Args)]
-pub struct LearnArgs {}
+pub struct LearnArgs {
+    /// Movement representation: dmp or spline [default: dmp].
+    #[arg(long, value_parser = parse_policy)]
+    pub policy: Option<PolicyKind>,
+    /// Task: reach (Eq. 51) or via (Eq. 52) [default: reach].
+    #[arg(long, value_parser = parse_task)]
+    pub task: Option<TaskKind>,
+    /// Estimator: fd, reinforce, gpomdp, enac, enac-tv [default: enac].
+    #[arg(long)]
+    pub estimator: Option<String>,
+    /// Rollouts per update M [default: 15].
+    #[arg(long)]
+    pub batch: Option<usize>,
+    /// Rollout budget: total learning rollouts [default: 1000].
+    #[arg(long)]
+    pub rollouts: Option<usize>,
+    /// Exploration standard deviation σ on the accelerations [default: 1].
+    #[arg(long)]
+    pub sigma: Option<f64>,
+    /// Exploration correlation ρ ∈ [0, 1) between steps [default: 0, white].
+    #[arg(long)]
+    pub rho: Option<f64>,
+    /// Update rule: fixed (Δθ = α g) or kl (½ΔθᵀFΔθ = ε, Eq. 35)
+    /// [default: kl for enac/enac-tv, fixed otherwise].
+    #[arg(long, value_enum)]
+    pub step: Option<StepKind>,
+    /// Learning rate α (fixed) or KL bound ε (kl) [default: tuned by compare].
+    #[arg(long)]
+    pub step_size: Option<f64>,
+    /// Seed of every random stream [default: 0].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Reuse the same random numbers every update (PEGASUS, Section 5.1).
+    #[arg(long)]
+    pub pegasus: bool,
+    /// fd perturbation size δ [default: 1 for dmp, 0.01 for spline].
+    #[arg(long)]
+    pub fd_delta: Option<f64>,
+    /// Tikhonov λ for the Fisher solve [default: 0, the literal tables].
+    #[arg(long)]
+    pub ridge: Option<f64>,
+    /// Worker threads, 0 = all cores (results do not depend on it) [default: 0].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// TOML file with any of the options above (keys as the flags, with `_`).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Write an MCAP log (iterations, rollouts, final trajectory) to FILE.
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Print one JSON summary object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
 
-/// Runs the command.
-pub fn run(_args: &LearnArgs) -> Result<()> {
-    bail!("this command is not implemented yet")
+impl LearnArgs {
+    fn partial(&self) -> PartialSettings {
+        PartialSettings {
+            policy: self.policy,
+            task: self.task,
+            estimator: self.estimator.clone(),
+            batch: self.batch,
+            rollouts: self.rollouts,
+            sigma: self.sigma,
+            rho: self.rho,
+            step: self.step,
+            step_size: self.step_size,
+            seed: self.seed,
+            pegasus: self.pegasus.then_some(true),
+            fd_delta: self.fd_delta,
+            ridge: self.ridge,
+            threads: self.threads,
+        }
+    }
+}
+
+/// Resolves flags and config file into settings.
+pub fn resolve_settings(args: &LearnArgs) -> Result<RunSettings> {
+    let base = match &args.config {
+        Some(path) => PartialSettings::from_toml_file(path)?,
+        None => PartialSettings::default(),
+    };
+    RunSettings::resolve(&base.overlay(&args.partial()))
+}
+
+/// Set by the Ctrl-C handler; the learning loop stops at the next update.
+pub fn interrupt_flag() -> Arc<AtomicBool> {
+    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = Arc::clone(&flag);
+        // If a handler cannot be installed (e.g. one exists), Ctrl-C keeps its
+        // default behaviour; the log is still finished by its Drop on unwind.
+        let _ = ctrlc::set_handler(move || f.store(true, Ordering::SeqCst));
+        flag
+    })
+    .clone()
+}
+
+/// Stops the run when Ctrl-C was pressed.
+pub struct InterruptObserver(pub Arc<AtomicBool>);
+
+impl Observer for InterruptObserver {
+    fn observe(&mut self, _info: &IterationInfo<'_>) -> ControlFlow<()> {
+        if self.0.load(Ordering::SeqCst) {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+}
+
+/// A progress bar over the rollout budget, drawn only on a terminal.
+pub struct ProgressObserver {
+    bar: ProgressBar,
+}
+
+impl ProgressObserver {
+    /// A bar for `budget` rollouts; hidden unless stderr is a terminal.
+    pub fn new(budget: u64, label: &str) -> Self {
+        let bar = if std::io::stderr().is_terminal() {
+            ProgressBar::new(budget)
+        } else {
+            ProgressBar::hidden()
+        };
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{prefix} [{bar:30}] {pos}/{len} rollouts {msg} ({elapsed}, eta {eta})",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        bar.set_prefix(label.to_string());
+        Self { bar }
+    }
+
+    /// Finishes and clears the bar.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+impl Observer for ProgressObserver {
+    fn observe(&mut self, info: &IterationInfo<'_>) -> ControlFlow<()> {
+        self.bar.set_position(info.rollouts);
+        match info.gap {
+            Some(g) => self.bar.set_message(format!("gap {g:.3e}")),
+            None => self.bar.set_message(format!("J {:.4}", info.noise_free_return)),
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+/// Logs every update to an MCAP run log; remembers the first write error and
+/// stops the run on it.
+pub struct LogObserver<'a> {
+    log: &'a mut RunLog,
+    run: String,
+    /// The first error, if any.
+    pub error: Option<LogError>,
+    extras: Box<dyn Fn(&IterationInfo<'_>) -> BTreeMap<String, f64> + 'a>,
+}
+
+impl<'a> LogObserver<'a> {
+    /// Logs to `run` (topic prefix; "" for a single run).
+    pub fn new(log: &'a mut RunLog, run: &str) -> Self {
+        Self {
+            log,
+            run: run.to_string(),
+            error: None,
+            extras: Box::new(|_| BTreeMap::new()),
+        }
+    }
+
+    /// Adds named scalars to every iteration record.
+    pub fn with_extras(mut self, f: impl Fn(&IterationInfo<'_>) -> BTreeMap<String, f64> + 'a) -> Self {
+        self.extras = Box::new(f);
+        self
+    }
+}
+
+impl Observer for LogObserver<'_> {
+    fn observe(&mut self, info: &IterationInfo<'_>) -> ControlFlow<()> {
+        let rec = IterationRecord {
+            iteration: info.iteration,
+            rollouts: info.rollouts,
+            steps: info.steps,
+            noise_free_return: info.noise_free_return,
+            gap: info.gap.unwrap_or(f64::NAN),
+            gradient_norm: info.gradient_norm,
+            step_size: info.step_size,
+            theta: info.theta.to_vec(),
+            extras: (self.extras)(info),
+        };
+        let result = self
+            .log
+            .log_iteration_in(&self.run, &rec)
+            .and_then(|()| {
+                self.log
+                    .log_rollout_returns_in(&self.run, info.iteration, info.rollout_returns)
+            });
+        match result {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                self.error = Some(e);
+                ControlFlow::Break(())
+            }
+        }
+    }
+}
+
+/// Sizes rayon's global pool (`threads` = 0: all cores). Only the first call
+/// in a process takes effect; results never depend on it.
+pub fn init_threads(threads: usize) {
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global();
+}
+
+/// Runs `motorskill learn`.
+pub fn run(args: &LearnArgs) -> Result<()> {
+    let settings = resolve_settings(args)?;
+    let config = settings.learn_config()?;
+    let bench = Benchmark::new(settings.policy, settings.task)?;
+    let task = BenchmarkTask::new(bench)?;
+    config.validate(&task)?;
+    let resolved = serde_json::to_value(&settings)?;
+    let mut log = match &args.log {
+        Some(path) => Some(RunLog::create(
+            path,
+            &serde_json::json!({ "command": "learn", "settings": resolved }),
+            env!("CARGO_PKG_VERSION"),
+        )?),
+        None => None,
+    };
+    init_threads(settings.threads);
+    let interrupt = interrupt_flag();
+    let label = format!("{} {} {}", settings.policy, settings.task, settings.estimator);
+    let mut progress = ProgressObserver::new(settings.rollouts as u64, &label);
+    let mut stop = InterruptObserver(Arc::clone(&interrupt));
+    let start = Instant::now();
+    let (result, log_error) = {
+        let mut log_obs = log.as_mut().map(|l| LogObserver::new(l, ""));
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut progress, &mut stop];
+        if let Some(o) = log_obs.as_mut() {
+            observers.push(o);
+        }
+        let r = learn(&task, &config, &mut observers);
+        (r, log_obs.and_then(|o| o.error))
+    };
+    progress.finish();
+    let elapsed = start.elapsed().as_secs_f64();
+    if let Some(e) = log_error {
+        return Err(e).context("writing the MCAP log failed");
+    }
+    let result: LearnResult = result?;
+    if let Some(mut l) = log {
+        let m = task.benchmark().movement(&result.theta)?;
+        l.log_trajectory(&TrajectoryRecord {
+            t: m.t,
+            q: m.q,
+            qd: m.qd,
+            qdd: m.qdd,
+        })?;
+        l.finish()?;
+    }
+    let summary = serde_json::json!({
+        "policy": settings.policy.name(),
+        "task": settings.task.name(),
+        "estimator": settings.estimator,
+        "final_gap": result.final_gap,
+        "final_return": result.final_return,
+        "rollouts": result.rollouts,
+        "iterations": result.iterations,
+        "steps": result.steps,
+        "interrupted": result.stopped,
+        "elapsed_s": elapsed,
+        "theta": result.theta,
+    });
+    if args.json {
+        println!("{summary}");
+    } else {
+        println!(
+            "{label}: final gap {:.4e}, return {:.6}, {} rollouts in {} updates ({elapsed:.2} s)",
+            result.final_gap.unwrap_or(f64::NAN),
+            result.final_return,
+            result.rollouts,
+            result.iterations
+        );
+        let th: Vec<String> = result.theta.iter().map(|v| format!("{v:.6}")).collect();
+        println!("θ = [{}]", th.join(", "));
+    }
+    if result.stopped && interrupt.load(Ordering::SeqCst) {
+        eprintln!("interrupted: kept {} updates; log finished", result.iterations);
+        std::process::exit(130);
+    }
+    Ok(())
 }

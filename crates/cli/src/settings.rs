@@ -163,7 +163,7 @@ pub fn tuned(policy: PolicyKind, task: TaskKind, estimator: EstimatorKind) -> Tu
 }
 
 /// Default rollouts per update.
-pub const DEFAULT_BATCH: usize = 20;
+pub const DEFAULT_BATCH: usize = 15;
 /// Default rollout budget of `learn`.
 pub const DEFAULT_ROLLOUTS: usize = 1000;
 

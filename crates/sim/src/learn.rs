@@ -192,20 +192,20 @@ impl LearnConfig {
     pub fn validate(&self, task: &dyn Task) -> Result<(), LearnError> {
         if self.budget == 0 {
             return Err(LearnError::InvalidOption {
-                name: "budget",
+                name: "rollouts (budget)",
                 reason: "must be at least 1 rollout".into(),
             });
         }
         if self.rollouts_per_update == 0 {
             return Err(LearnError::InvalidOption {
-                name: "rollouts-per-update",
+                name: "batch (rollouts per update)",
                 reason: "must be at least 1".into(),
             });
         }
         let need = self.estimator_impl(task).min_rollouts(task.num_params());
         if self.rollouts_per_update < need {
             return Err(LearnError::InvalidOption {
-                name: "rollouts-per-update",
+                name: "batch (rollouts per update)",
                 reason: format!(
                     "{} needs at least {need} rollouts per update for {} parameters, got {}",
                     self.estimator,
@@ -216,7 +216,7 @@ impl LearnConfig {
         }
         if self.budget < self.rollouts_per_update {
             return Err(LearnError::InvalidOption {
-                name: "budget",
+                name: "rollouts (budget)",
                 reason: format!(
                     "{} rollouts do not cover one update of {}",
                     self.budget, self.rollouts_per_update
