@@ -1,0 +1,746 @@
+//! The rapier world: the arm as a multibody, the ball, the tee; one episode per call.
+
+use std::path::Path;
+
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot, urdf_rs};
+use serde::{Deserialize, Serialize};
+
+use super::demo::{DemoParams, SwingDesign};
+use super::kinematics::ArmModel;
+use super::recording::{Pose as RecPose, Recording, ShapeInfo, ShapeKind};
+use super::{JointTrajectory, NUM_JOINTS, TballConfig, TballError, ballistic_landing_x};
+
+const GROUP_ARM: Group = Group::GROUP_1;
+const GROUP_BALL: Group = Group::GROUP_2;
+const GROUP_TEE: Group = Group::GROUP_3;
+
+/// Options of [`TballSim::episode_with`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeOptions {
+    /// Record poses at every policy step.
+    pub record: bool,
+    /// Stop as soon as the ball's velocity has been measured (after the hit). Default true.
+    pub stop_after_release: bool,
+    /// Keep simulating after the swing until the ball reaches the ground (or
+    /// `max_flight_time` passes) and report the simulated landing point. Default false.
+    pub simulate_flight: bool,
+    /// Limit (s) of the extra flight simulation. Default 5.
+    pub max_flight_time: f64,
+}
+
+impl Default for EpisodeOptions {
+    fn default() -> Self {
+        Self {
+            record: false,
+            stop_after_release: true,
+            simulate_flight: false,
+            max_flight_time: 5.0,
+        }
+    }
+}
+
+/// What happened at the first contact between the arm and the ball.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContactInfo {
+    /// Time of the first contact (s).
+    pub time: f64,
+    /// Name of the link that touched the ball.
+    pub link: String,
+    /// Only for the bat: speed (m/s) of the bat axis point nearest the ball centre.
+    pub bat_speed: Option<f64>,
+    /// Only for the bat: distance (m) of that point from the bat tip.
+    pub from_tip: Option<f64>,
+    /// Only for the bat: ball centre height minus that point's height (m); positive means the
+    /// bat met the ball below its centre (upward launch).
+    pub height_offset: Option<f64>,
+}
+
+/// Result of one episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Episode {
+    /// True if an arm collider (normally the bat) touched the ball.
+    pub hit: bool,
+    /// Time of the first contact (s).
+    pub hit_time: Option<f64>,
+    /// Details of the first contact.
+    pub contact: Option<ContactInfo>,
+    /// Ball velocity (m/s) measured `release_delay` after the last contact ended (or at the
+    /// end of the swing if it never ended).
+    pub ball_velocity: Option<[f64; 3]>,
+    /// Ball position (m) at that instant.
+    pub release_position: Option<[f64; 3]>,
+    /// Time (s) of that instant.
+    pub release_time: Option<f64>,
+    /// p_x of Eq. 53: ballistic landing x minus the tee's x (m); 0 when not hit. Signed.
+    pub distance: f64,
+    /// Landing x minus the tee's x from the simulated flight (only with
+    /// [`EpisodeOptions::simulate_flight`]).
+    pub simulated_distance: Option<f64>,
+    /// RMS over joints and physics steps of the tracking error q_d - q (rad), over the
+    /// simulated part of the swing.
+    pub tracking_rms: f64,
+    /// Largest absolute tracking error (rad).
+    pub tracking_max: f64,
+    /// Per joint RMS tracking error (rad).
+    pub tracking_rms_per_joint: [f64; NUM_JOINTS],
+    /// Number of (physics step, joint) pairs at which the torque hit the effort limit.
+    pub saturated: usize,
+    /// Physics steps simulated.
+    pub physics_steps: usize,
+    /// Recorded poses (if asked for).
+    pub recording: Option<Recording>,
+}
+
+/// The simulated T-ball task of paper Section 5.2 (SPEC 5).
+///
+/// Built once from a URDF; every episode clones a prebuilt template world, so episodes are
+/// independent, deterministic and can run in parallel (`TballSim` is `Send + Sync`).
+///
+/// # Model
+/// * The arm is a rapier multibody (reduced coordinates) with a fixed root; contacts between
+///   its own links are disabled. Arm links have `gravity_scale = 0`: this is exactly the
+///   gravity term of an inverse-dynamics controller (ideal gravity compensation).
+/// * Tracking controller (explicit, recomputed every physics step from the measured state):
+///   `tau = clamp(M(q) (ff qdd_d + Kp (q_d - q) + Kd (qd_d - qd)), ±effort)` with `M(q)` the
+///   joint-space inertia matrix of the URDF model (our composite-rigid-body computation),
+///   `Kp = omega^2`, `Kd = 2 zeta omega` ([`super::ControllerGains`]) and `ff` the fraction of
+///   the desired acceleration fed forward. Coriolis and centrifugal terms are not
+///   compensated. Applied as equal and opposite torques on the joint's two links.
+/// * Desired values between policy samples are linearly interpolated (q, qd and qdd).
+/// * Ball: sphere with CCD, resting on a static tee post that collides with the ball only.
+/// * The episode runs `episode_duration`; the ball's velocity is measured `release_delay`
+///   after the last contact with the arm, and p_x follows from [`ballistic_landing_x`].
+pub struct TballSim {
+    config: TballConfig,
+    model: ArmModel,
+    design: SwingDesign,
+    initial_q: [f64; NUM_JOINTS],
+    nominal_inertia: [f64; NUM_JOINTS],
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibodies: MultibodyJointSet,
+    multibody: MultibodyIndex,
+    joint_links: [usize; NUM_JOINTS],
+    joint_dofs: [usize; NUM_JOINTS],
+    child_bodies: [RigidBodyHandle; NUM_JOINTS],
+    parent_bodies: [RigidBodyHandle; NUM_JOINTS],
+    local_axes: [Vector; NUM_JOINTS],
+    link_names: Vec<String>,
+    link_bodies: Vec<RigidBodyHandle>,
+    arm_colliders: Vec<(ColliderHandle, usize)>,
+    bat_link_index: usize,
+    ball_body: RigidBodyHandle,
+    ball_collider: ColliderHandle,
+    shapes: Vec<ShapeInfo>,
+    integration: IntegrationParameters,
+}
+
+fn v3(v: Vector) -> [f64; 3] {
+    [v.x as f64, v.y as f64, v.z as f64]
+}
+
+fn shape_info(owner: &str, collider: &Collider, pose: &Pose) -> Option<ShapeInfo> {
+    let shape = collider.shape();
+    let kind = if let Some(b) = shape.as_cuboid() {
+        ShapeKind::Box {
+            half_extents: v3(b.half_extents),
+        }
+    } else if let Some(c) = shape.as_cylinder() {
+        ShapeKind::Cylinder {
+            radius: c.radius as f64,
+            half_height: c.half_height as f64,
+        }
+    } else if let Some(s) = shape.as_ball() {
+        ShapeKind::Sphere {
+            radius: s.radius as f64,
+        }
+    } else {
+        return None;
+    };
+    Some(ShapeInfo {
+        owner: owner.to_string(),
+        kind,
+        local_pose: RecPose::from_rapier(pose),
+    })
+}
+
+impl TballSim {
+    /// Builds the simulation from a URDF file.
+    pub fn from_urdf_file(path: &Path, config: TballConfig) -> Result<Self, TballError> {
+        let text = std::fs::read_to_string(path).map_err(|source| TballError::UrdfIo {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_urdf_str(&text, config)
+    }
+
+    /// Builds the simulation from URDF text.
+    pub fn from_urdf_str(urdf: &str, config: TballConfig) -> Result<Self, TballError> {
+        Self::with_demo_params(urdf, config, &DemoParams::default())
+    }
+
+    /// Builds the simulation from URDF text, with a custom demonstration design.
+    pub fn with_demo_params(
+        urdf: &str,
+        config: TballConfig,
+        demo: &DemoParams,
+    ) -> Result<Self, TballError> {
+        config.validate()?;
+        let robot = urdf_rs::read_from_string(urdf).map_err(|e| TballError::UrdfMalformed {
+            message: e.to_string(),
+        })?;
+        let model = ArmModel::from_robot(&robot)?;
+        let design = SwingDesign::design(&model, &config, demo)?;
+        let initial_q = config.initial_configuration.unwrap_or(design.start);
+        for (j, (&q, &(lo, hi))) in initial_q.iter().zip(&model.limits).enumerate() {
+            if q < lo || q > hi {
+                return Err(TballError::InvalidConfig {
+                    name: "initial_configuration",
+                    value: q,
+                    reason: if j == 0 {
+                        "joint 0 outside its limits"
+                    } else {
+                        "a joint is outside its limits"
+                    },
+                });
+            }
+        }
+
+        // --- the arm ---
+        let options = UrdfLoaderOptions {
+            make_roots_fixed: true,
+            enable_joint_collisions: false,
+            collider_blueprint: ColliderBuilder::default()
+                .density(0.0)
+                .friction(config.bat_friction as Real)
+                .restitution(config.bat_restitution as Real)
+                .collision_groups(InteractionGroups::new(
+                    GROUP_ARM,
+                    GROUP_BALL,
+                    InteractionTestMode::And,
+                )),
+            rigid_body_blueprint: RigidBodyBuilder::dynamic()
+                .can_sleep(false)
+                .gravity_scale(0.0),
+            ..Default::default()
+        };
+        let urdf_robot = UrdfRobot::from_robot(&robot, options, Path::new("."));
+        let link_names: Vec<String> = urdf_robot
+            .links
+            .iter()
+            .map(|l| robot.links[l.urdf_link_index].name.clone())
+            .collect();
+        let joint_names: Vec<String> = urdf_robot
+            .joints
+            .iter()
+            .map(|j| robot.joints[j.source_urdf_joint_index()].name.clone())
+            .collect();
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let impulse_joints = ImpulseJointSet::new();
+        let mut multibodies = MultibodyJointSet::new();
+        let handles = urdf_robot.insert_using_multibody_joints(
+            &mut bodies,
+            &mut colliders,
+            &mut multibodies,
+            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+        );
+        let link_bodies: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
+        let mut arm_colliders = Vec::new();
+        let mut shapes = Vec::new();
+        for (i, l) in handles.links.iter().enumerate() {
+            for c in &l.colliders {
+                arm_colliders.push((c.handle, i));
+                let col = &colliders[c.handle];
+                let pose = col.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY);
+                shapes.extend(shape_info(&link_names[i], col, &pose));
+            }
+        }
+        let bat_link_index = link_names
+            .iter()
+            .position(|n| *n == model.bat_link)
+            .ok_or_else(|| TballError::NoBat {
+                message: format!("bat link {} was dropped by the loader", model.bat_link),
+            })?;
+
+        let mut joint_links = [0usize; NUM_JOINTS];
+        let mut joint_dofs = [0usize; NUM_JOINTS];
+        let mut child_bodies = [RigidBodyHandle::invalid(); NUM_JOINTS];
+        let mut parent_bodies = [RigidBodyHandle::invalid(); NUM_JOINTS];
+        let mut local_axes = [Vector::X; NUM_JOINTS];
+        let mut multibody = None;
+        for (j, name) in model.joint_names.iter().enumerate() {
+            let k = joint_names.iter().position(|n| n == name).ok_or_else(|| {
+                TballError::UrdfUnsupported {
+                    message: format!("joint {name} was dropped by the loader"),
+                }
+            })?;
+            let h = &handles.joints[k];
+            let link_id = multibodies
+                .rigid_body_link(h.link2)
+                .copied()
+                .ok_or_else(|| TballError::UrdfUnsupported {
+                    message: format!("joint {name} is not part of the multibody"),
+                })?;
+            if *multibody.get_or_insert(link_id.multibody) != link_id.multibody {
+                return Err(TballError::UrdfUnsupported {
+                    message: "the arm is not a single multibody".into(),
+                });
+            }
+            child_bodies[j] = h.link2;
+            parent_bodies[j] = h.link1;
+            joint_links[j] = link_id.id;
+        }
+        let multibody = multibody.ok_or_else(|| TballError::UrdfUnsupported {
+            message: "no multibody was created".into(),
+        })?;
+        let m0 = model.mass_matrix(&initial_q);
+        let nominal_inertia: [f64; NUM_JOINTS] = std::array::from_fn(|j| m0[(j, j)]);
+        {
+            let mb = multibodies.get_multibody_mut(multibody).ok_or_else(|| {
+                TballError::UrdfUnsupported {
+                    message: "multibody missing".into(),
+                }
+            })?;
+            // The fixed root is a free joint until the first forward kinematics.
+            mb.forward_kinematics(&bodies, true);
+            mb.damping_mut().fill(config.joint_damping as Real);
+            let ndofs = mb.ndofs();
+            let mut disp = vec![0.0 as Real; ndofs];
+            for j in 0..NUM_JOINTS {
+                let link = mb
+                    .link(joint_links[j])
+                    .ok_or_else(|| TballError::UrdfUnsupported {
+                        message: "multibody link missing".into(),
+                    })?;
+                if link.joint.ndofs() != 1 {
+                    return Err(TballError::UrdfUnsupported {
+                        message: format!(
+                            "joint {} has {} dofs",
+                            model.joint_names[j],
+                            link.joint.ndofs()
+                        ),
+                    });
+                }
+                joint_dofs[j] = link.assembly_id();
+                local_axes[j] = link.joint.data.local_axis2();
+                disp[joint_dofs[j]] = initial_q[j] as Real;
+            }
+            mb.apply_displacements(&disp);
+            mb.forward_kinematics(&bodies, false);
+            mb.update_rigid_bodies(&mut bodies, true);
+            // Mass properties are otherwise only computed at the first physics step.
+            for &h in &link_bodies {
+                if let Some(rb) = bodies.get_mut(h) {
+                    rb.recompute_mass_properties_from_colliders(&colliders);
+                }
+            }
+        }
+
+        // --- ball and tee ---
+        let b = &config.ball;
+        let [tx, ty, tz] = config.tee_position;
+        let ball_body = bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(tx as Real, ty as Real, tz as Real))
+                .ccd_enabled(true)
+                .can_sleep(false),
+        );
+        let ball_col = ColliderBuilder::ball(b.radius as Real)
+            .mass(b.mass as Real)
+            .friction(b.friction as Real)
+            .restitution(b.restitution as Real)
+            .collision_groups(InteractionGroups::new(
+                GROUP_BALL,
+                GROUP_ARM | GROUP_TEE,
+                InteractionTestMode::And,
+            ))
+            .build();
+        shapes.extend(shape_info("ball", &ball_col, &Pose::IDENTITY));
+        let ball_collider = colliders.insert_with_parent(ball_col, ball_body, &mut bodies);
+        let rho = config.tee_radius;
+        let top = tz - (b.radius * b.radius - rho * rho).sqrt();
+        let height = top - config.ground_z;
+        let tee_pose = Pose::from_parts(
+            Vector::new(
+                tx as Real,
+                ty as Real,
+                (config.ground_z + 0.5 * height) as Real,
+            ),
+            Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2),
+        );
+        let tee_col = ColliderBuilder::cylinder((0.5 * height) as Real, rho as Real)
+            .position(tee_pose)
+            .friction(b.friction as Real)
+            .collision_groups(InteractionGroups::new(
+                GROUP_TEE,
+                GROUP_BALL,
+                InteractionTestMode::And,
+            ))
+            .build();
+        shapes.extend(shape_info("tee", &tee_col, &tee_pose));
+        colliders.insert(tee_col);
+
+        let integration = IntegrationParameters {
+            dt: config.physics_dt as Real,
+            num_solver_iterations: config.solver_iterations,
+            ..Default::default()
+        };
+        Ok(Self {
+            config,
+            model,
+            design,
+            initial_q,
+            nominal_inertia,
+            bodies,
+            colliders,
+            impulse_joints,
+            multibodies,
+            multibody,
+            joint_links,
+            joint_dofs,
+            child_bodies,
+            parent_bodies,
+            local_axes,
+            link_names,
+            link_bodies,
+            arm_colliders,
+            bat_link_index,
+            ball_body,
+            ball_collider,
+            shapes,
+            integration,
+        })
+    }
+
+    /// The configuration (validated).
+    pub fn config(&self) -> &TballConfig {
+        &self.config
+    }
+
+    /// Names of the 7 revolute joints, shoulder to wrist.
+    pub fn joint_names(&self) -> &[String] {
+        &self.model.joint_names
+    }
+
+    /// (lower, upper) limits of the 7 joints (rad).
+    pub fn joint_limits(&self) -> &[(f64, f64)] {
+        &self.model.limits
+    }
+
+    /// Effort limits of the 7 joints (N m).
+    pub fn effort_limits(&self) -> &[f64] {
+        &self.model.efforts
+    }
+
+    /// Diagonal of the joint-space inertia matrix at the initial configuration (kg m^2).
+    pub fn nominal_inertia(&self) -> [f64; NUM_JOINTS] {
+        self.nominal_inertia
+    }
+
+    /// Joint angles at the start of every episode (at rest).
+    pub fn initial_configuration(&self) -> [f64; NUM_JOINTS] {
+        self.initial_q
+    }
+
+    /// The design of the demonstration swing (key poses and timing).
+    pub fn demo_design(&self) -> &SwingDesign {
+        &self.design
+    }
+
+    /// Names of all links (as in [`Recording::link_names`]).
+    pub fn link_names(&self) -> &[String] {
+        &self.link_names
+    }
+
+    /// Drawable primitives of the scene.
+    pub fn shapes(&self) -> &[ShapeInfo] {
+        &self.shapes
+    }
+
+    /// World position of the bat's sweet spot and the bat axis for joint angles `q`
+    /// (our forward kinematics).
+    pub fn sweet_spot(&self, q: &[f64; NUM_JOINTS]) -> ([f64; 3], [f64; 3]) {
+        let (p, a) = self.model.bat_point(q, self.config.sweet_spot_from_tip);
+        ([p.x, p.y, p.z], [a.x, a.y, a.z])
+    }
+
+    /// Runs one episode: the arm tracks `desired` from the initial configuration; stops soon
+    /// after the ball leaves the arm unless `record` is set (then the whole swing is run).
+    pub fn episode(&self, desired: &JointTrajectory, record: bool) -> Result<Episode, TballError> {
+        self.episode_with(
+            desired,
+            &EpisodeOptions {
+                record,
+                stop_after_release: !record,
+                ..Default::default()
+            },
+        )
+    }
+
+    /// Runs one episode with explicit options.
+    pub fn episode_with(
+        &self,
+        desired: &JointTrajectory,
+        options: &EpisodeOptions,
+    ) -> Result<Episode, TballError> {
+        let cfg = &self.config;
+        desired.validate(cfg.policy_dt)?;
+        let mut world = PhysicsWorld {
+            gravity: Vector::new(0.0, 0.0, -(cfg.gravity as Real)),
+            integration_parameters: self.integration,
+            bodies: self.bodies.clone(),
+            colliders: self.colliders.clone(),
+            impulse_joints: self.impulse_joints.clone(),
+            multibody_joints: self.multibodies.clone(),
+            ..Default::default()
+        };
+        let dt = cfg.physics_dt;
+        let substeps = cfg.substeps();
+        let swing_steps = (cfg.episode_duration / dt).round() as usize;
+        let flight_steps = if options.simulate_flight {
+            (options.max_flight_time.max(0.0) / dt).round() as usize
+        } else {
+            0
+        };
+        let release_steps = (cfg.release_delay / dt).round() as usize;
+        let gains = &cfg.gains;
+        let kp: [f64; NUM_JOINTS] = std::array::from_fn(|j| gains.omega[j] * gains.omega[j]);
+        let kd: [f64; NUM_JOINTS] = std::array::from_fn(|j| 2.0 * gains.zeta[j] * gains.omega[j]);
+
+        let mut recording = options.record.then(|| Recording {
+            times: Vec::new(),
+            link_names: self.link_names.clone(),
+            link_poses: Vec::new(),
+            ball: Vec::new(),
+            joint_positions: Vec::new(),
+            desired_positions: Vec::new(),
+            shapes: self.shapes.clone(),
+        });
+
+        let mut sq_err = [0.0f64; NUM_JOINTS];
+        let mut max_err = 0.0f64;
+        let mut err_count = 0usize;
+        let mut saturated = 0usize;
+        let mut contact: Option<ContactInfo> = None;
+        let mut last_touch: Option<usize> = None;
+        let mut release: Option<(f64, [f64; 3], [f64; 3])> = None;
+        let mut simulated_distance = None;
+        let mut steps_done = 0usize;
+        let tee_x = cfg.tee_position[0];
+
+        for step in 0..swing_steps + flight_steps {
+            let t = step as f64 * dt;
+            let in_swing = step < swing_steps;
+            let d = desired.sample(t);
+            let (q, qd) = self.joint_state(&world);
+            if q.iter().chain(qd.iter()).any(|v| !v.is_finite()) {
+                return Err(TballError::Diverged { step });
+            }
+            if in_swing {
+                for j in 0..NUM_JOINTS {
+                    let e = d.q[j] - q[j];
+                    sq_err[j] += e * e;
+                    max_err = max_err.max(e.abs());
+                }
+                err_count += 1;
+            }
+            if let Some(rec) = recording.as_mut()
+                && step % substeps == 0
+                && in_swing
+            {
+                self.record_frame(&world, rec, t, q, d.q);
+            }
+
+            // Controller.
+            for &h in &self.link_bodies {
+                if let Some(rb) = world.bodies.get_mut(h) {
+                    rb.reset_torques(false);
+                }
+            }
+            let mass = self.model.mass_matrix(&q);
+            let mut acc = nalgebra::SVector::<f64, NUM_JOINTS>::zeros();
+            for j in 0..NUM_JOINTS {
+                acc[j] = gains.feedforward * d.qdd[j]
+                    + kp[j] * (d.q[j] - q[j])
+                    + kd[j] * (d.qd[j] - qd[j]);
+            }
+            let tau_cmd = mass * acc;
+            for j in 0..NUM_JOINTS {
+                let mut tau = tau_cmd[j];
+                let limit = self.model.efforts[j];
+                if tau.abs() > limit {
+                    tau = tau.clamp(-limit, limit);
+                    if in_swing {
+                        saturated += 1;
+                    }
+                }
+                let axis = *world.bodies[self.child_bodies[j]].rotation() * self.local_axes[j];
+                let torque = axis * tau as Real;
+                world.bodies[self.child_bodies[j]].add_torque(torque, false);
+                world.bodies[self.parent_bodies[j]].add_torque(-torque, false);
+            }
+
+            world.step();
+            steps_done = step + 1;
+            let now = steps_done as f64 * dt;
+
+            // Contacts between the arm and the ball.
+            let touching = self.arm_colliders.iter().find(|(c, _)| {
+                world
+                    .narrow_phase
+                    .contact_pair(*c, self.ball_collider)
+                    .is_some_and(|p| {
+                        p.manifolds()
+                            .iter()
+                            .any(|m| m.points.iter().any(|c| c.data.impulse > 0.0))
+                    })
+            });
+            if let Some(&(_, link)) = touching {
+                last_touch = Some(step);
+                if contact.is_none() {
+                    contact = Some(self.contact_info(&world, link, now));
+                }
+            } else if let Some(lt) = last_touch
+                && release.is_none()
+                && step - lt >= release_steps
+            {
+                release = Some(self.ball_state(&world, now));
+            }
+            let ball = world.bodies[self.ball_body].translation();
+            if !ball.is_finite() {
+                return Err(TballError::Diverged { step });
+            }
+            if step + 1 == swing_steps && contact.is_some() && release.is_none() {
+                release = Some(self.ball_state(&world, now));
+            }
+            if options.simulate_flight && release.is_some() && simulated_distance.is_none() {
+                let z = ball.z as f64;
+                if z <= cfg.ground_z {
+                    // Interpolate the crossing linearly within the last step.
+                    let v = world.bodies[self.ball_body].linvel();
+                    let z_prev = z - v.z as f64 * dt;
+                    let a = if z_prev > z {
+                        ((z_prev - cfg.ground_z) / (z_prev - z)).clamp(0.0, 1.0)
+                    } else {
+                        1.0
+                    };
+                    let x = ball.x as f64 - (1.0 - a) * v.x as f64 * dt;
+                    simulated_distance = Some(x - tee_x);
+                }
+            }
+            let done_swing = step + 1 >= swing_steps;
+            if options.simulate_flight {
+                if simulated_distance.is_some() && done_swing {
+                    break;
+                }
+                if done_swing && contact.is_none() {
+                    break;
+                }
+            } else if (options.stop_after_release && release.is_some()) || done_swing {
+                break;
+            }
+        }
+        if let Some(rec) = recording.as_mut() {
+            let (q, _) = self.joint_state(&world);
+            let d = desired.sample(steps_done as f64 * dt);
+            self.record_frame(&world, rec, steps_done as f64 * dt, q, d.q);
+        }
+
+        let n = err_count.max(1) as f64;
+        let per_joint: [f64; NUM_JOINTS] = std::array::from_fn(|j| (sq_err[j] / n).sqrt());
+        let rms = (sq_err.iter().sum::<f64>() / (n * NUM_JOINTS as f64)).sqrt();
+        let distance = match &release {
+            Some((_, p, v)) => ballistic_landing_x(*p, *v, cfg.gravity, cfg.ground_z) - tee_x,
+            None => 0.0,
+        };
+        Ok(Episode {
+            hit: contact.is_some(),
+            hit_time: contact.as_ref().map(|c| c.time),
+            contact,
+            ball_velocity: release.map(|r| r.2),
+            release_position: release.map(|r| r.1),
+            release_time: release.map(|r| r.0),
+            distance: if distance.is_finite() { distance } else { 0.0 },
+            simulated_distance,
+            tracking_rms: rms,
+            tracking_max: max_err,
+            tracking_rms_per_joint: per_joint,
+            saturated,
+            physics_steps: steps_done,
+            recording,
+        })
+    }
+
+    fn joint_state(&self, world: &PhysicsWorld) -> ([f64; NUM_JOINTS], [f64; NUM_JOINTS]) {
+        let mut q = [f64::NAN; NUM_JOINTS];
+        let mut qd = [f64::NAN; NUM_JOINTS];
+        if let Some(mb) = world.multibody_joints.get_multibody(self.multibody) {
+            let v = mb.generalized_velocity();
+            for j in 0..NUM_JOINTS {
+                if let Some(link) = mb.link(self.joint_links[j]) {
+                    q[j] = link.joint.coords()[3] as f64;
+                }
+                if let Some(x) = v.get(self.joint_dofs[j]) {
+                    qd[j] = *x as f64;
+                }
+            }
+        }
+        (q, qd)
+    }
+
+    fn ball_state(&self, world: &PhysicsWorld, now: f64) -> (f64, [f64; 3], [f64; 3]) {
+        let rb = &world.bodies[self.ball_body];
+        (now, v3(rb.translation()), v3(rb.linvel()))
+    }
+
+    fn contact_info(&self, world: &PhysicsWorld, link: usize, now: f64) -> ContactInfo {
+        let mut info = ContactInfo {
+            time: now,
+            link: self.link_names[link].clone(),
+            bat_speed: None,
+            from_tip: None,
+            height_offset: None,
+        };
+        if link == self.bat_link_index {
+            let rb = &world.bodies[self.link_bodies[link]];
+            let pose = rb.position();
+            let c = self.model.bat_center;
+            let a = self.model.bat_axis.into_inner();
+            let center = pose.transform_point(Vector::new(c.x as Real, c.y as Real, c.z as Real));
+            let axis = pose.transform_vector(Vector::new(a.x as Real, a.y as Real, a.z as Real));
+            let ball = world.bodies[self.ball_body].translation();
+            let h = self.model.bat_half_length as Real;
+            let s = (ball - center).dot(axis).clamp(-h, h);
+            let p = center + axis * s;
+            info.bat_speed = Some(rb.velocity_at_point(p).length() as f64);
+            info.from_tip = Some((h - s) as f64);
+            info.height_offset = Some((ball.z - p.z) as f64);
+        }
+        info
+    }
+
+    fn record_frame(
+        &self,
+        world: &PhysicsWorld,
+        rec: &mut Recording,
+        t: f64,
+        q: [f64; NUM_JOINTS],
+        qd: [f64; NUM_JOINTS],
+    ) {
+        rec.times.push(t);
+        rec.link_poses.push(
+            self.link_bodies
+                .iter()
+                .map(|h| RecPose::from_rapier(world.bodies[*h].position()))
+                .collect(),
+        );
+        rec.ball.push(RecPose::from_rapier(
+            world.bodies[self.ball_body].position(),
+        ));
+        rec.joint_positions.push(q);
+        rec.desired_positions.push(qd);
+    }
+}
