@@ -37,8 +37,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     // Sampled: 40 rollouts per update, seeded batches.
     let rule = StepRule::NaturalKl { epsilon };
-    let estimators: [(&str, Box<dyn GradientEstimator>); 2] =
-        [("gpomdp", Box::new(Gpomdp::new())), ("enac", Box::new(Enac::new()))];
+    let estimators: [(&str, Box<dyn GradientEstimator>); 2] = [
+        ("gpomdp", Box::new(Gpomdp::new())),
+        ("enac", Box::new(Enac::new())),
+    ];
     for (name, est) in estimators {
         println!("\n{name}, sampled (40 rollouts per update), KL step ε = {epsilon}");
         println!("{:>6} {:>10} {:>12} {:>12}", "iter", "θ1", "θ2", "J");

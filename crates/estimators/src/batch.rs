@@ -166,7 +166,9 @@ impl RolloutBatch {
         }
         let overflow = !ret.is_finite()
             || self.cumulative[base..].iter().any(|v| !v.is_finite())
-            || self.weighted_rewards[wr_base..].iter().any(|v| !v.is_finite());
+            || self.weighted_rewards[wr_base..]
+                .iter()
+                .any(|v| !v.is_finite());
         if overflow {
             self.cumulative.truncate(base);
             self.weighted_rewards.truncate(wr_base);

@@ -91,7 +91,9 @@ struct PerturbationsDoc {
 }
 
 fn format_err(e: impl std::fmt::Display) -> BatchFileError {
-    BatchFileError::Format { message: e.to_string() }
+    BatchFileError::Format {
+        message: e.to_string(),
+    }
 }
 
 fn shape(message: String) -> BatchFileError {
@@ -147,7 +149,9 @@ fn rollouts(doc: RolloutsDoc) -> Result<RolloutBatch, BatchFileError> {
         return Err(shape("rollout 0 has no steps (`rewards` is empty)".into()));
     }
     if k == 0 {
-        return Err(shape("rollout 0: `scores` rows must have at least one parameter".into()));
+        return Err(shape(
+            "rollout 0: `scores` rows must have at least one parameter".into(),
+        ));
     }
     let mut batch = RolloutBatch::with_capacity(k, s, doc.rollouts.len());
     let mut flat = Vec::with_capacity(s * k);
@@ -164,10 +168,13 @@ fn rollouts(doc: RolloutsDoc) -> Result<RolloutBatch, BatchFileError> {
                 r.scores.len()
             )));
         }
-        if let Some(w) = &r.weights {
-            if w.len() != s {
-                return Err(shape(format!("rollout {m} has {} weights but {s} rewards", w.len())));
-            }
+        if let Some(w) = &r.weights
+            && w.len() != s
+        {
+            return Err(shape(format!(
+                "rollout {m} has {} weights but {s} rewards",
+                w.len()
+            )));
         }
         flat.clear();
         for (step, row) in r.scores.iter().enumerate() {
@@ -249,17 +256,34 @@ mod tests {
         assert!(err("{}").contains("expected key `rollouts`"));
         assert!(err(r#"{"rollouts": [], "extra": 1}"#).contains("unknown field `extra`"));
         assert!(err(r#"{"rollouts": [{"scores": [[1]]}]}"#).contains("missing field `rewards`"));
-        assert!(err(r#"{"rollouts": [{"scores": [[1]], "rewards": [1], "reward": 2}]}"#).contains("unknown field `reward`"));
+        assert!(
+            err(r#"{"rollouts": [{"scores": [[1]], "rewards": [1], "reward": 2}]}"#)
+                .contains("unknown field `reward`")
+        );
         assert!(err(r#"{"rollouts": []}"#).contains("empty"));
-        assert!(err(r#"{"rollouts": [{"scores": [[1, 2], [3]], "rewards": [1, 2]}]}"#).contains("rollout 0, step 1"));
+        assert!(
+            err(r#"{"rollouts": [{"scores": [[1, 2], [3]], "rewards": [1, 2]}]}"#)
+                .contains("rollout 0, step 1")
+        );
         assert!(
             err(r#"{"rollouts": [{"scores": [[1]], "rewards": [1]}, {"scores": [[1], [2]], "rewards": [1, 2]}]}"#)
                 .contains("rollout 1 has 2 rewards")
         );
         assert!(err(r#"{"rollouts": [{"scores": [[1]], "rewards": [NaN]}]}"#).contains("SPEC 3.1"));
-        assert!(err(r#"{"rollouts": [{"scores": [[1e999]], "rewards": [1]}]}"#).contains("SPEC 3.1"));
-        assert!(err(r#"{"rollouts": [{"scores": [["NaN"]], "rewards": [1]}]}"#).contains("invalid type"));
-        assert!(err(r#"{"perturbations": [[1]], "returns": [1, 2]}"#).contains("1 perturbations but 2 returns"));
-        assert!(err(r#"{"perturbations": [[1], [1, 2]], "returns": [1, 2]}"#).contains("perturbation 1"));
+        assert!(
+            err(r#"{"rollouts": [{"scores": [[1e999]], "rewards": [1]}]}"#).contains("SPEC 3.1")
+        );
+        assert!(
+            err(r#"{"rollouts": [{"scores": [["NaN"]], "rewards": [1]}]}"#)
+                .contains("invalid type")
+        );
+        assert!(
+            err(r#"{"perturbations": [[1]], "returns": [1, 2]}"#)
+                .contains("1 perturbations but 2 returns")
+        );
+        assert!(
+            err(r#"{"perturbations": [[1], [1, 2]], "returns": [1, 2]}"#)
+                .contains("perturbation 1")
+        );
     }
 }

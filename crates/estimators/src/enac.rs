@@ -7,8 +7,8 @@
 //! reported in [`Estimate::fisher`] is the averaged one, F/M.
 
 use crate::linalg::{
-    Cholesky, Lu, axpy, check_finite_matrix, condition_general, condition_symmetric, dot,
-    gemm_abt, pinv_solve_general, pinv_solve_symmetric,
+    Cholesky, Lu, axpy, check_finite_matrix, condition_general, condition_symmetric, dot, gemm_abt,
+    pinv_solve_general, pinv_solve_symmetric,
 };
 use crate::{
     Estimate, EstimatorError, EstimatorKind, Fisher, GradientEstimator, Regularization,
@@ -21,7 +21,7 @@ pub const DEFAULT_MAX_CONDITION: f64 = 1e12;
 
 fn check_options(reg: &Regularization, max_condition: f64) -> Result<(), EstimatorError> {
     reg.validate()?;
-    if !(max_condition >= 1.0) {
+    if max_condition.is_nan() || max_condition < 1.0 {
         return Err(EstimatorError::InvalidParameter {
             name: "max_condition",
             value: max_condition,
@@ -131,10 +131,19 @@ fn table5(
                 s[row + c * n] = mf * f[row + c * n] - phi[row] * phi[c];
             }
         }
-        let rhs: Vec<f64> = g.iter().zip(&phi).map(|(gi, pi)| mf * gi - pi * rbar).collect();
+        let rhs: Vec<f64> = g
+            .iter()
+            .zip(&phi)
+            .map(|(gi, pi)| mf * gi - pi * rbar)
+            .collect();
         let w = pinv_solve_symmetric(&s, n, &rhs, rcond)?;
         let j0 = (rbar - dot(&phi, &w)) / mf;
-        return Ok(Table5 { w, j0, fisher, cond });
+        return Ok(Table5 {
+            w,
+            j0,
+            fisher,
+            cond,
+        });
     }
     if reg.is_none() && cond > max_condition {
         return Err(EstimatorError::IllConditioned {
@@ -148,7 +157,8 @@ fn table5(
     for i in 0..n {
         freg[i + i * n] += shift;
     }
-    let chol_f = Cholesky::new(&freg, n).ok_or(EstimatorError::SingularMatrix { matrix: F_NAME })?;
+    let chol_f =
+        Cholesky::new(&freg, n).ok_or(EstimatorError::SingularMatrix { matrix: F_NAME })?;
     // S = M F − φφᵀ.
     let mut s = vec![0.0; n * n];
     for c in 0..n {

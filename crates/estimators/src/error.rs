@@ -32,7 +32,9 @@ pub enum EstimatorError {
         index: usize,
     },
     /// A batch was created with zero parameters or zero steps.
-    #[error("invalid batch dimensions: {num_params} parameters and {num_steps} steps (both must be at least 1)")]
+    #[error(
+        "invalid batch dimensions: {num_params} parameters and {num_steps} steps (both must be at least 1)"
+    )]
     InvalidDimensions {
         /// Number of policy parameters K.
         num_params: usize,
@@ -59,7 +61,9 @@ pub enum EstimatorError {
     },
     /// A matrix that must be inverted is singular (or, for a symmetric one,
     /// not positive definite).
-    #[error("{matrix} is singular or not positive definite; use Tikhonov regularisation or the pseudo-inverse")]
+    #[error(
+        "{matrix} is singular or not positive definite; use Tikhonov regularisation or the pseudo-inverse"
+    )]
     SingularMatrix {
         /// Which matrix (with the paper's table and line).
         matrix: &'static str,
@@ -97,7 +101,9 @@ pub enum EstimatorError {
     #[error("the estimate carries no Fisher matrix, which the KL-bounded step (Eq. 35) needs")]
     MissingFisher,
     /// The direction has a zero or negative Fisher norm.
-    #[error("the step direction has Fisher norm dᵀFd = {value:e} <= 0; it cannot be scaled to a KL bound")]
+    #[error(
+        "the step direction has Fisher norm dᵀFd = {value:e} <= 0; it cannot be scaled to a KL bound"
+    )]
     NonPositiveCurvature {
         /// The quadratic form dᵀFd.
         value: f64,
@@ -112,7 +118,9 @@ pub enum EstimatorError {
     #[error("a batch cannot mix perturbed (finite-difference) and exploring rollouts")]
     MixedBatch,
     /// Block sizes for a block-diagonal Fisher do not partition the parameters.
-    #[error("block sizes {sizes:?} must all be positive and sum to the number of parameters {num_params}")]
+    #[error(
+        "block sizes {sizes:?} must all be positive and sum to the number of parameters {num_params}"
+    )]
     InvalidBlocks {
         /// The given block sizes.
         sizes: Vec<usize>,

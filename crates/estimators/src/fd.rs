@@ -4,7 +4,9 @@
 use rand::{Rng, RngExt};
 
 use crate::linalg::{Cholesky, condition_symmetric, pinv_solve_symmetric};
-use crate::{Estimate, EstimatorError, EstimatorKind, GradientEstimator, Regularization, RolloutBatch};
+use crate::{
+    Estimate, EstimatorError, EstimatorKind, GradientEstimator, Regularization, RolloutBatch,
+};
 
 /// Reference value J_ref of a finite-difference design (Section 2.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -152,14 +154,18 @@ impl FiniteDifference {
     }
 
     /// Eq. (13) from l×K row-major `perturbations` and their `returns` Ĵ_i.
-    pub fn estimate_fd(&self, perturbations: &[f64], returns: &[f64]) -> Result<Estimate, EstimatorError> {
+    pub fn estimate_fd(
+        &self,
+        perturbations: &[f64],
+        returns: &[f64],
+    ) -> Result<Estimate, EstimatorError> {
         const NAME: &str = "perturbation scatter ΔΘᵀΔΘ (Eq. 13)";
         self.regularization.validate()?;
         let l = returns.len();
         if l == 0 {
             return Err(EstimatorError::EmptyBatch);
         }
-        if perturbations.len() % l != 0 || perturbations.is_empty() {
+        if !perturbations.len().is_multiple_of(l) || perturbations.is_empty() {
             return Err(EstimatorError::LengthMismatch {
                 what: "perturbations (l rows of K)",
                 expected: l * (perturbations.len() / l).max(1),
@@ -233,7 +239,8 @@ impl FiniteDifference {
                         a[i + i * k] += lf * lambda;
                     }
                 }
-                let chol = Cholesky::new(&a, k).ok_or(EstimatorError::SingularMatrix { matrix: NAME })?;
+                let chol =
+                    Cholesky::new(&a, k).ok_or(EstimatorError::SingularMatrix { matrix: NAME })?;
                 let mut g = rhs;
                 chol.solve_in_place(&mut g);
                 g
@@ -256,7 +263,11 @@ impl GradientEstimator for FiniteDifference {
     }
 
     fn min_rollouts(&self, num_params: usize) -> usize {
-        if self.regularization.is_none() { num_params + 1 } else { 2 }
+        if self.regularization.is_none() {
+            num_params + 1
+        } else {
+            2
+        }
     }
 
     /// Uses the perturbations stored with

@@ -133,7 +133,10 @@ impl EstimatorKind {
     /// The estimator with the given regularisation (ignored by the vanilla
     /// estimators, which invert nothing).
     #[must_use]
-    pub fn build_with(self, regularization: Regularization) -> Box<dyn GradientEstimator + Send + Sync> {
+    pub fn build_with(
+        self,
+        regularization: Regularization,
+    ) -> Box<dyn GradientEstimator + Send + Sync> {
         match self {
             EstimatorKind::Fd => Box::new(FiniteDifference::new().regularization(regularization)),
             EstimatorKind::Enac => Box::new(Enac::new().regularization(regularization)),
@@ -164,7 +167,9 @@ impl FromStr for EstimatorKind {
         EstimatorKind::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| ParseEstimatorKindError { name: s.to_string() })
+            .ok_or_else(|| ParseEstimatorKindError {
+                name: s.to_string(),
+            })
     }
 }
 

@@ -310,7 +310,6 @@ pub(crate) fn condition_general(a: &[f64], n: usize) -> Result<f64, EstimatorErr
 fn ratio(lo: Option<f64>, hi: Option<f64>) -> f64 {
     match (lo, hi) {
         (Some(lo), Some(hi)) if lo > 0.0 => hi / lo,
-        (Some(_), Some(hi)) if hi == 0.0 => f64::INFINITY,
         (Some(_), Some(_)) => f64::INFINITY,
         _ => 1.0,
     }
@@ -376,7 +375,11 @@ pub(crate) fn gemm_abt(
     let a = MatRef::from_column_major_slice_with_stride(lhs, rows, inner, stride);
     let b = MatRef::from_column_major_slice_with_stride(rhs, cols, inner, stride);
     let c = MatMut::from_column_major_slice_mut(dst, rows, cols);
-    let beta = if accumulate { Accum::Add } else { Accum::Replace };
+    let beta = if accumulate {
+        Accum::Add
+    } else {
+        Accum::Replace
+    };
     faer::linalg::matmul::matmul(c, beta, a, b.transpose(), 1.0, Par::Seq);
 }
 
@@ -441,7 +444,8 @@ mod tests {
         let mut dst = [0.0; 4];
         gemm_abt(&mut dst, 2, 2, 3, &lhs, &rhs, 2, false);
         // dst[i,j] = Σ_k lhs[i,k] rhs[j,k]
-        let expect = |i: usize, j: usize| (0..3).map(|k| lhs[i + 2 * k] * rhs[j + 2 * k]).sum::<f64>();
+        let expect =
+            |i: usize, j: usize| (0..3).map(|k| lhs[i + 2 * k] * rhs[j + 2 * k]).sum::<f64>();
         for i in 0..2 {
             for j in 0..2 {
                 assert_eq!(dst[i + 2 * j], expect(i, j));

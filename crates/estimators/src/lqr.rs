@@ -12,7 +12,7 @@
 //! ```
 //!
 //! # Closed form (exact recursion)
-//! Let a = A + Bθ1 and P_t = E[x_t²]. Because e_t and w_t are independent
+//! Let a = A + Bθ1 and P_t = E\[x_t²\]. Because e_t and w_t are independent
 //! of x_t and of each other,
 //!
 //! ```text
@@ -35,8 +35,8 @@
 //! ψ = [ e x / θ2,  (e² − θ2) / (2θ2²) ].
 //! The path Fisher matrix (Eq. 33, 38) is F = Σ_t E[ψ_t ψ_tᵀ] (cross-time
 //! terms vanish because E[ψ_t | past] = 0). With e ~ N(0, θ2) independent
-//! of x: E[ψ_1²] = P_t/θ2, E[ψ_2²] = Var(e²)/(4θ2⁴) = 1/(2θ2²),
-//! E[ψ_1ψ_2] = 0 (odd moment of e), hence
+//! of x: E\[ψ_1²\] = P_t/θ2, E\[ψ_2²\] = Var(e²)/(4θ2⁴) = 1/(2θ2²),
+//! E\[ψ_1ψ_2\] = 0 (odd moment of e), hence
 //!
 //! ```text
 //! F = diag( Σ_t P_t / θ2 ,  (H + 1) / (2 θ2²) ).
@@ -149,7 +149,11 @@ impl Lqr {
                 return Err(EstimatorError::InvalidParameter {
                     name,
                     value: v,
-                    reason: if nonneg { "must be finite and >= 0" } else { "must be finite" },
+                    reason: if nonneg {
+                        "must be finite and >= 0"
+                    } else {
+                        "must be finite"
+                    },
                 });
             }
         }
@@ -164,7 +168,8 @@ impl Lqr {
                 reason: "must be finite",
             });
         }
-        let ok = theta[1].is_finite() && (theta[1] > 0.0 || (allow_zero_variance && theta[1] == 0.0));
+        let ok =
+            theta[1].is_finite() && (theta[1] > 0.0 || (allow_zero_variance && theta[1] == 0.0));
         if !ok {
             return Err(EstimatorError::InvalidParameter {
                 name: "theta2 (exploration variance)",
@@ -268,7 +273,12 @@ impl Lqr {
     /// `ChaCha8Rng::seed_from_u64(seed)` on stream m, so a batch does not
     /// depend on how rollouts are distributed over threads. Scores are
     /// w.r.t. (θ1, θ2).
-    pub fn sample_batch(&self, theta: [f64; 2], num_rollouts: usize, seed: u64) -> Result<RolloutBatch, EstimatorError> {
+    pub fn sample_batch(
+        &self,
+        theta: [f64; 2],
+        num_rollouts: usize,
+        seed: u64,
+    ) -> Result<RolloutBatch, EstimatorError> {
         let mut batch = RolloutBatch::with_capacity(2, self.num_steps(), num_rollouts);
         self.sample_into(theta, num_rollouts, seed, &mut batch)?;
         Ok(batch)
@@ -352,10 +362,14 @@ impl Lqr {
             expected_return: an.expected_return,
         }];
         for iteration in 1..=iterations {
-            let dir = if natural { an.natural_gradient() } else { an.gradient };
+            let dir = if natural {
+                an.natural_gradient()
+            } else {
+                an.gradient
+            };
             let step = rule.step_direction(&dir, Some(&an.fisher()))?;
             let next = [theta[0] + step[0], theta[1] + step[1]];
-            if !(next[1] > 0.0) {
+            if next[1].is_nan() || next[1] <= 0.0 {
                 break;
             }
             theta = next;
@@ -388,9 +402,14 @@ mod tests {
                 let mut q = theta;
                 p[i] += h;
                 q[i] -= h;
-                let fd = (lqr.expected_return(p).unwrap() - lqr.expected_return(q).unwrap()) / (2.0 * h);
+                let fd =
+                    (lqr.expected_return(p).unwrap() - lqr.expected_return(q).unwrap()) / (2.0 * h);
                 let tol = 1e-6 * (1.0 + an.gradient[i].abs());
-                assert!((fd - an.gradient[i]).abs() < tol, "θ={theta:?} i={i}: {fd} vs {}", an.gradient[i]);
+                assert!(
+                    (fd - an.gradient[i]).abs() < tol,
+                    "θ={theta:?} i={i}: {fd} vs {}",
+                    an.gradient[i]
+                );
             }
         }
     }
@@ -406,13 +425,23 @@ mod tests {
         let mean = rets.iter().sum::<f64>() / m;
         let var = rets.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (m - 1.0);
         let sem = (var / m).sqrt();
-        assert!((mean - an.expected_return).abs() < 4.5 * sem, "{mean} vs {}", an.expected_return);
+        assert!(
+            (mean - an.expected_return).abs() < 4.5 * sem,
+            "{mean} vs {}",
+            an.expected_return
+        );
         // Fisher diagonal: mean of T_h² with its standard error.
         for h in 0..2 {
-            let t2: Vec<f64> = (0..batch.len()).map(|i| batch.score_sum(i)[h].powi(2)).collect();
+            let t2: Vec<f64> = (0..batch.len())
+                .map(|i| batch.score_sum(i)[h].powi(2))
+                .collect();
             let mu = t2.iter().sum::<f64>() / m;
             let v = t2.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / (m - 1.0);
-            assert!((mu - an.fisher_diag[h]).abs() < 4.5 * (v / m).sqrt(), "F_{h}{h}: {mu} vs {}", an.fisher_diag[h]);
+            assert!(
+                (mu - an.fisher_diag[h]).abs() < 4.5 * (v / m).sqrt(),
+                "F_{h}{h}: {mu} vs {}",
+                an.fisher_diag[h]
+            );
         }
     }
 

@@ -33,7 +33,11 @@ impl StepRule {
     /// Δθ for a direction `d` and an optional Fisher matrix.
     ///
     /// A zero direction gives a zero step under both rules.
-    pub fn step_direction(&self, d: &[f64], fisher: Option<&Fisher>) -> Result<Vec<f64>, EstimatorError> {
+    pub fn step_direction(
+        &self,
+        d: &[f64],
+        fisher: Option<&Fisher>,
+    ) -> Result<Vec<f64>, EstimatorError> {
         if let Some(index) = d.iter().position(|v| !v.is_finite()) {
             return Err(EstimatorError::NonFinite {
                 what: "step direction",
@@ -108,7 +112,10 @@ impl Convergence {
                 reason: "must be at least 1",
             });
         }
-        for (name, v) in [("step tolerance", step_tol), ("return tolerance", return_tol)] {
+        for (name, v) in [
+            ("step tolerance", step_tol),
+            ("return tolerance", return_tol),
+        ] {
             if v.is_nan() || v < 0.0 {
                 return Err(EstimatorError::InvalidParameter {
                     name,
@@ -146,7 +153,9 @@ impl Convergence {
         let (lo, hi) = self
             .history
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, r)| (lo.min(*r), hi.max(*r)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, r)| {
+                (lo.min(*r), hi.max(*r))
+            });
         steps_ok && (hi - lo) <= self.return_tol
     }
 
@@ -181,10 +190,16 @@ mod tests {
             Err(EstimatorError::NonPositiveCurvature { .. })
         ));
         assert_eq!(
-            StepRule::Fixed { alpha: 0.5 }.step_direction(&d, None).unwrap(),
+            StepRule::Fixed { alpha: 0.5 }
+                .step_direction(&d, None)
+                .unwrap(),
             vec![0.5, -1.0]
         );
-        assert!(StepRule::Fixed { alpha: -1.0 }.step_direction(&d, None).is_err());
+        assert!(
+            StepRule::Fixed { alpha: -1.0 }
+                .step_direction(&d, None)
+                .is_err()
+        );
     }
 
     #[test]

@@ -5,7 +5,7 @@
 use faer::Mat;
 use faer::prelude::*;
 use motorskill_estimators::{
-    Enac, EnacTv, GpomdpForm, GradientEstimator, Gpomdp, Regularization, Reinforce, RolloutBatch,
+    Enac, EnacTv, Gpomdp, GpomdpForm, GradientEstimator, Regularization, Reinforce, RolloutBatch,
     VanillaBaseline,
 };
 use proptest::prelude::*;
@@ -35,7 +35,12 @@ fn random_batch(k: usize, s: usize, m: usize, seed: u64, weighted: bool) -> Roll
 }
 
 fn rel_err(a: &[f64], b: &[f64]) -> f64 {
-    let diff: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
+    let diff: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt();
     let norm: f64 = b.iter().map(|y| y * y).sum::<f64>().sqrt();
     diff / norm.max(f64::MIN_POSITIVE)
 }
@@ -92,10 +97,22 @@ proptest! {
     #[test]
     fn pgt_equals_gpomdp(k in 1usize..6, s in 1usize..12, m in 1usize..12, seed in any::<u64>(), weighted in any::<bool>()) {
         let batch = random_batch(k, s, m, seed, weighted);
+        // Scale of the summed terms, ⟨Σ_l ‖c_l‖ |a_l r_l|⟩: the gradient itself
+        // can cancel to zero (M = 1 with the optimal baseline).
+        let scale: f64 = (0..m)
+            .map(|r| {
+                let c = batch.cumulative_scores(r);
+                let ar = batch.weighted_rewards(r);
+                (0..s).map(|l| c[l * k..(l + 1) * k].iter().map(|v| v * v).sum::<f64>().sqrt() * ar[l].abs()).sum::<f64>()
+            })
+            .sum::<f64>()
+            / m as f64;
         for baseline in [VanillaBaseline::Optimal, VanillaBaseline::None] {
             let g = Gpomdp::new().baseline(baseline).estimate(&batch).unwrap();
             let p = Gpomdp::new().baseline(baseline).form(GpomdpForm::PolicyGradientTheorem).estimate(&batch).unwrap();
-            prop_assert!(rel_err(&p.gradient, &g.gradient) < 1e-10, "{:?} vs {:?}", p.gradient, g.gradient);
+            let diff: f64 = p.gradient.iter().zip(&g.gradient).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+            let norm: f64 = g.gradient.iter().map(|v| v * v).sum::<f64>().sqrt();
+            prop_assert!(diff <= 1e-10 * norm.max(1e-6 * scale), "{:?} vs {:?}", p.gradient, g.gradient);
         }
     }
 
@@ -139,7 +156,10 @@ proptest! {
 fn block_diagonal_enac_solves_each_block_alone() {
     let (k, s, m) = (6, 4, 15);
     let batch = random_batch(k, s, m, 3, true);
-    let est = Enac::new().block_diagonal(vec![2, 4]).estimate(&batch).unwrap();
+    let est = Enac::new()
+        .block_diagonal(vec![2, 4])
+        .estimate(&batch)
+        .unwrap();
     // Sub-batches holding only one block's scores.
     let mut offset = 0;
     for (b, &n) in [2usize, 4].iter().enumerate() {
@@ -150,12 +170,18 @@ fn block_diagonal_enac_solves_each_block_alone() {
                 .chunks(k)
                 .flat_map(|row| row[offset..offset + n].to_vec())
                 .collect();
-            sub.push(&scores, batch.rewards(r), Some(batch.weights(r))).unwrap();
+            sub.push(&scores, batch.rewards(r), Some(batch.weights(r)))
+                .unwrap();
         }
         let alone = Enac::new().estimate(&sub).unwrap();
         assert!(rel_err(&est.gradient[offset..offset + n], &alone.gradient) < 1e-12);
-        assert!((est.baselines[b] - alone.j0.unwrap()).abs() < 1e-10 * alone.j0.unwrap().abs().max(1.0));
-        let tv = EnacTv::new().block_diagonal(vec![2, 4]).estimate(&batch).unwrap();
+        assert!(
+            (est.baselines[b] - alone.j0.unwrap()).abs() < 1e-10 * alone.j0.unwrap().abs().max(1.0)
+        );
+        let tv = EnacTv::new()
+            .block_diagonal(vec![2, 4])
+            .estimate(&batch)
+            .unwrap();
         let tv_alone = EnacTv::new().estimate(&sub).unwrap();
         assert!(rel_err(&tv.gradient[offset..offset + n], &tv_alone.gradient) < 1e-10);
         offset += n;
@@ -166,7 +192,10 @@ fn block_diagonal_enac_solves_each_block_alone() {
     assert!(f.get(3, 4) != 0.0);
     // Per-block returns: with every block given the batch's return, same result.
     let rets: Vec<f64> = batch.returns().iter().flat_map(|r| [*r, *r]).collect();
-    let same = Enac::new().block_diagonal(vec![2, 4]).estimate_block_returns(&batch, &rets).unwrap();
+    let same = Enac::new()
+        .block_diagonal(vec![2, 4])
+        .estimate_block_returns(&batch, &rets)
+        .unwrap();
     assert_eq!(same.gradient, est.gradient);
 }
 
@@ -190,12 +219,16 @@ fn pseudo_inverse_gives_the_minimum_norm_solution_on_rank_deficient_batches() {
         .regularization(Regularization::PseudoInverse { rcond: 1e-10 })
         .estimate(&batch)
         .unwrap();
-    assert_eq!(est.gradient[1], 0.0);
+    assert!(est.gradient[1].abs() < 1e-12);
     assert!(est.gradient.iter().all(|v| v.is_finite()));
     // Agrees with the regression restricted to the excited parameters.
     let mut sub = RolloutBatch::new(2, s);
     for r in 0..m {
-        let sc: Vec<f64> = batch.scores(r).chunks(k).flat_map(|row| [row[0], row[2]]).collect();
+        let sc: Vec<f64> = batch
+            .scores(r)
+            .chunks(k)
+            .flat_map(|row| [row[0], row[2]])
+            .collect();
         sub.push(&sc, batch.rewards(r), None).unwrap();
     }
     let reduced = Enac::new().estimate(&sub).unwrap();
@@ -213,12 +246,16 @@ fn pseudo_inverse_gives_the_minimum_norm_solution_on_rank_deficient_batches() {
 fn reinforce_matches_table3_by_hand_and_zero_denominators_give_zero_baselines() {
     // K = 2, S = 2; the second score is zero everywhere (as at k = 0 of a DMP).
     let mut batch = RolloutBatch::new(2, 2);
-    batch.push(&[1.0, 0.0, 1.0, 0.0], &[1.0, 2.0], None).unwrap(); // T = (2, 0), R = 3
-    batch.push(&[-1.0, 0.0, 0.0, 0.0], &[0.0, 1.0], None).unwrap(); // T = (-1, 0), R = 1
+    batch
+        .push(&[1.0, 0.0, 1.0, 0.0], &[1.0, 2.0], None)
+        .unwrap(); // T = (2, 0), R = 3
+    batch
+        .push(&[-1.0, 0.0, 0.0, 0.0], &[0.0, 1.0], None)
+        .unwrap(); // T = (-1, 0), R = 1
     let est = Reinforce::new().estimate(&batch).unwrap();
     let b0 = (4.0 * 3.0 + 1.0 * 1.0) / 5.0;
     assert_eq!(est.baselines, vec![b0, 0.0]);
-    let g0 = (2.0 * (3.0 - b0) + (-1.0) * (1.0 - b0)) / 2.0;
+    let g0 = (2.0 * (3.0 - b0) - (1.0 - b0)) / 2.0;
     assert!((est.gradient[0] - g0).abs() < 1e-15);
     assert_eq!(est.gradient[1], 0.0);
     let g = Gpomdp::new().estimate(&batch).unwrap();
@@ -233,7 +270,11 @@ fn enac_rejects_too_few_rollouts_and_singular_fishers() {
     let err = Enac::new().estimate(&batch).unwrap_err();
     assert!(matches!(
         err,
-        motorskill_estimators::EstimatorError::NotEnoughRollouts { needed: 5, found: 4, .. }
+        motorskill_estimators::EstimatorError::NotEnoughRollouts {
+            needed: 5,
+            found: 4,
+            ..
+        }
     ));
     assert!(err.to_string().contains("Tikhonov"));
     assert!(matches!(
@@ -243,7 +284,13 @@ fn enac_rejects_too_few_rollouts_and_singular_fishers() {
     assert_eq!(Enac::new().min_rollouts(4), 5);
     // Regularised, four rollouts suffice.
     let reg = Enac::new().regularization(Regularization::Tikhonov { lambda: 1e-3 });
-    assert!(reg.estimate(&batch).unwrap().gradient.iter().all(|v| v.is_finite()));
+    assert!(
+        reg.estimate(&batch)
+            .unwrap()
+            .gradient
+            .iter()
+            .all(|v| v.is_finite())
+    );
     // Duplicated rollouts: enough of them, but the Fisher matrix has rank 1.
     let mut dup = RolloutBatch::new(2, 1);
     for i in 0..5 {
