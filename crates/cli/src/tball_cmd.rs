@@ -1,13 +1,322 @@
-//! Placeholder: this command is being written.
+//! `motorskill tball`: the robot experiment of Section 5.2 in simulation.
+//! Imitation of a demonstrated swing, then eNAC with a block-diagonal Fisher
+//! matrix until the ball flies far.
 
-use anyhow::{Result, bail};
+use std::collections::BTreeMap;
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
 use clap::Args;
+use motorskill_estimators::{EstimatorKind, Regularization, StepRule};
+use motorskill_primitives::exploration::Exploration;
+use motorskill_sim::learn::{IterationInfo, LearnConfig, Observer, learn};
+use motorskill_sim::tball::{ARM7_URDF, Recording, ShapeKind, TballConfig, TballSim};
+use motorskill_sim::tball_task::TballTask;
 
-/// Arguments (not yet defined).
+use crate::foxglove::{
+    Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, Pose, Quaternion,
+    SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3, add_frame_transforms_channel,
+    add_scene_update_channel, write_frame_transforms, write_scene_update,
+};
+use crate::learn::{InterruptObserver, LogObserver, ProgressObserver, init_threads, interrupt_flag};
+use crate::mcaplog::{JointStateRecord, RunLog};
+
+/// Arguments of `motorskill tball`.
 #[derive(Debug, Args)]
-pub struct TballArgs {}
+pub struct TballArgs {
+    /// Learning rollouts (trials) after imitation.
+    #[arg(long, default_value_t = 300)]
+    pub rollouts: usize,
+    /// Rollouts per eNAC update (at least 11: one block of 10 weights + J0).
+    #[arg(long, default_value_t = 15)]
+    pub batch: usize,
+    /// Exploration σ on the joint accelerations (rad/s²), one shared draw for all joints.
+    #[arg(long, default_value_t = 10.0)]
+    pub sigma: f64,
+    /// KL bound ε of each natural-gradient step (Eq. 35).
+    #[arg(long, default_value_t = 0.5)]
+    pub step_size: f64,
+    /// Seed of every random stream.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads, 0 = all cores (results do not depend on it).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// The arm's URDF (default: the bundled robots/arm7.urdf).
+    #[arg(long)]
+    pub urdf: Option<PathBuf>,
+    /// Physics time step in seconds (at most 1/240).
+    #[arg(long)]
+    pub physics_dt: Option<f64>,
+    /// Write an MCAP log: learning channels, and the best swing as a Foxglove 3-D scene.
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Print one JSON summary object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
 
-/// Runs the command.
-pub fn run(_args: &TballArgs) -> Result<()> {
-    bail!("this command is not implemented yet")
+/// Keeps the θ with the longest noise-free distance seen.
+struct BestSwing {
+    theta: Vec<f64>,
+    distance: f64,
+    curve: Vec<(u64, f64)>,
+}
+
+impl Observer for BestSwing {
+    fn observe(&mut self, info: &IterationInfo<'_>) -> ControlFlow<()> {
+        let d = extra(info, "distance");
+        self.curve.push((info.rollouts, d));
+        if d > self.distance || self.theta.is_empty() {
+            self.distance = d;
+            self.theta = info.theta.to_vec();
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+fn extra(info: &IterationInfo<'_>, name: &str) -> f64 {
+    info.extras
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|e| e.1)
+        .unwrap_or(f64::NAN)
+}
+
+/// Builds the simulator from the arguments.
+pub fn build_sim(args: &TballArgs) -> Result<TballSim> {
+    let mut config = TballConfig::default();
+    if let Some(dt) = args.physics_dt {
+        config.physics_dt = dt;
+    }
+    let sim = match &args.urdf {
+        Some(path) => TballSim::from_urdf_file(path, config)?,
+        None => TballSim::from_urdf_str(ARM7_URDF, config)?,
+    };
+    Ok(sim)
+}
+
+/// Runs `motorskill tball`.
+pub fn run(args: &TballArgs) -> Result<()> {
+    if args.rollouts == 0 {
+        bail!("invalid --rollouts 0: at least one rollout is needed");
+    }
+    if !(args.step_size.is_finite() && args.step_size > 0.0) {
+        bail!("invalid --step-size {}: must be finite and > 0", args.step_size);
+    }
+    let exploration = Exploration::white(args.sigma).context("invalid --sigma")?;
+    let sim = build_sim(args)?;
+    let task = TballTask::new(sim)?;
+    let config = LearnConfig {
+        estimator: EstimatorKind::Enac,
+        rollouts_per_update: args.batch,
+        budget: args.rollouts,
+        exploration,
+        step: StepRule::NaturalKl {
+            epsilon: args.step_size,
+        },
+        seed: args.seed,
+        pegasus: false,
+        fd_delta: 1.0,
+        regularization: Regularization::None,
+    };
+    config.validate(&task)?;
+    let settings = serde_json::json!({
+        "command": "tball",
+        "settings": {
+            "rollouts": args.rollouts, "batch": args.batch, "sigma": args.sigma,
+            "step": "kl", "step_size": args.step_size, "seed": args.seed,
+            "estimator": "enac (block-diagonal Fisher, one block per DOF)",
+            "urdf": args.urdf.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "bundled robots/arm7.urdf".into()),
+            "physics_dt": task.sim().config().physics_dt,
+            "policy_dt": task.sim().config().policy_dt,
+        }
+    });
+    let mut log = match &args.log {
+        Some(path) => Some(RunLog::create(path, &settings, env!("CARGO_PKG_VERSION"))?),
+        None => None,
+    };
+    init_threads(args.threads);
+    let start = Instant::now();
+    let imitation = task.swing(task.imitation_theta(), false)?;
+    let interrupt = interrupt_flag();
+    let mut progress = ProgressObserver::new(args.rollouts as u64, "tball eNAC");
+    let mut stop = InterruptObserver(Arc::clone(&interrupt));
+    let mut best = BestSwing {
+        theta: Vec::new(),
+        distance: f64::NEG_INFINITY,
+        curve: Vec::new(),
+    };
+    let mut echo = |info: &IterationInfo<'_>| {
+        if !args.json {
+            eprintln!(
+                "rollouts {:4}  distance {:6.2} m  return {:10.2}",
+                info.rollouts,
+                extra(info, "distance"),
+                info.noise_free_return
+            );
+        }
+        ControlFlow::Continue(())
+    };
+    let (result, log_error) = {
+        let mut log_obs = log.as_mut().map(|l| {
+            LogObserver::new(l, "").with_extras(|info| {
+                info.extras
+                    .iter()
+                    .map(|(n, v)| (n.to_string(), *v))
+                    .collect::<BTreeMap<_, _>>()
+            })
+        });
+        let mut observers: Vec<&mut dyn Observer> =
+            vec![&mut progress, &mut stop, &mut best, &mut echo];
+        if let Some(o) = log_obs.as_mut() {
+            observers.push(o);
+        }
+        let r = learn(&task, &config, &mut observers);
+        (r, log_obs.and_then(|o| o.error))
+    };
+    progress.finish();
+    if let Some(e) = log_error {
+        return Err(e).context("writing the MCAP log failed");
+    }
+    let result = result?;
+    let final_swing = task.swing(&result.theta, false)?;
+    if let Some(mut l) = log {
+        let best_swing = task.swing(&best.theta, true)?;
+        if let Some(rec) = &best_swing.episode.recording {
+            write_scene(&mut l, rec)?;
+        }
+        l.finish()?;
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    let summary = serde_json::json!({
+        "imitation_distance": imitation.episode.distance,
+        "imitation_hit": imitation.episode.hit,
+        "final_distance": final_swing.episode.distance,
+        "final_hit": final_swing.episode.hit,
+        "best_distance": best.distance,
+        "final_return": result.final_return,
+        "rollouts": result.rollouts,
+        "iterations": result.iterations,
+        "steps": result.steps,
+        "tracking_rms": final_swing.episode.tracking_rms,
+        "interrupted": result.stopped,
+        "elapsed_s": elapsed,
+        "distance_curve": best.curve.iter().map(|(r, d)| serde_json::json!([r, d])).collect::<Vec<_>>(),
+        "theta": result.theta,
+    });
+    if args.json {
+        println!("{summary}");
+    } else {
+        println!(
+            "imitation: {:.2} m ({}); after {} rollouts of eNAC: {:.2} m ({}); {elapsed:.1} s",
+            imitation.episode.distance,
+            if imitation.episode.hit { "hit" } else { "missed" },
+            result.rollouts,
+            final_swing.episode.distance,
+            if final_swing.episode.hit { "hit" } else { "missed" },
+        );
+    }
+    if result.stopped && interrupt.load(Ordering::SeqCst) {
+        eprintln!("interrupted: kept {} updates; log finished", result.iterations);
+        std::process::exit(130);
+    }
+    Ok(())
+}
+
+fn vec3(v: [f64; 3]) -> Vector3 {
+    Vector3::new(v[0], v[1], v[2])
+}
+
+fn quat(q: [f64; 4]) -> Quaternion {
+    Quaternion {
+        x: q[0],
+        y: q[1],
+        z: q[2],
+        w: q[3],
+    }
+}
+
+/// Writes the recorded swing as a Foxglove 3-D scene: one `foxglove.FrameTransforms`
+/// message per frame (world → each link, world → ball), the primitives once as a
+/// `foxglove.SceneUpdate` (frame-locked to their links), and the joint positions.
+fn write_scene(log: &mut RunLog, rec: &Recording) -> Result<()> {
+    let tf = add_frame_transforms_channel(log, "/tf")?;
+    let scene = add_scene_update_channel(log, "/scene")?;
+    for (i, &t) in rec.times.iter().enumerate() {
+        let ts = Timestamp::from_secs_f64(t);
+        let mut transforms: Vec<FrameTransform> = rec
+            .link_names
+            .iter()
+            .zip(&rec.link_poses[i])
+            .map(|(name, p)| FrameTransform {
+                timestamp: ts,
+                parent_frame_id: "world".into(),
+                child_frame_id: name.clone(),
+                translation: vec3(p.translation),
+                rotation: quat(p.rotation),
+            })
+            .collect();
+        transforms.push(FrameTransform {
+            timestamp: ts,
+            parent_frame_id: "world".into(),
+            child_frame_id: "ball".into(),
+            translation: vec3(rec.ball[i].translation),
+            rotation: quat(rec.ball[i].rotation),
+        });
+        write_frame_transforms(log, tf, &FrameTransforms { transforms })?;
+        log.log_joint_state(&JointStateRecord {
+            t,
+            positions: rec.joint_positions[i].to_vec(),
+        })?;
+    }
+    let ts = Timestamp::from_secs_f64(rec.times.first().copied().unwrap_or(0.0));
+    let mut entities = Vec::new();
+    // Rapier's cylinders lie along y, Foxglove's along z.
+    let y_from_z = Quaternion::from_axis_angle(Vector3::new(1.0, 0.0, 0.0), -std::f64::consts::FRAC_PI_2);
+    for (i, shape) in rec.shapes.iter().enumerate() {
+        let frame = if shape.owner == "tee" { "world" } else { shape.owner.as_str() };
+        let mut e = SceneEntity::new(ts, frame, format!("{}-{i}", shape.owner));
+        let pose = Pose::new(vec3(shape.local_pose.translation), quat(shape.local_pose.rotation));
+        let color = match shape.owner.as_str() {
+            "ball" => Color::rgba(0.95, 0.95, 0.9, 1.0),
+            "tee" => Color::rgba(0.9, 0.5, 0.1, 1.0),
+            o if o.contains("bat") => Color::rgba(0.6, 0.4, 0.2, 1.0),
+            _ => Color::rgba(0.3, 0.5, 0.8, 1.0),
+        };
+        match shape.kind {
+            ShapeKind::Box { half_extents: h } => e.cubes.push(CubePrimitive {
+                pose,
+                size: Vector3::new(2.0 * h[0], 2.0 * h[1], 2.0 * h[2]),
+                color,
+            }),
+            ShapeKind::Sphere { radius } => e.spheres.push(SpherePrimitive {
+                pose,
+                size: Vector3::new(2.0 * radius, 2.0 * radius, 2.0 * radius),
+                color,
+            }),
+            ShapeKind::Cylinder { radius, half_height } => e.cylinders.push(CylinderPrimitive {
+                pose: Pose::new(pose.position, pose.orientation * y_from_z),
+                size: Vector3::new(2.0 * radius, 2.0 * radius, 2.0 * half_height),
+                bottom_scale: 1.0,
+                top_scale: 1.0,
+                color,
+            }),
+            _ => continue,
+        }
+        entities.push(e);
+    }
+    write_scene_update(
+        log,
+        scene,
+        &SceneUpdate {
+            deletions: Vec::new(),
+            entities,
+        },
+    )?;
+    Ok(())
 }

@@ -31,6 +31,12 @@ pub enum TaskError {
         /// The valid names.
         expected: &'static str,
     },
+    /// The physics simulation failed (T-ball).
+    #[error("simulation: {message}")]
+    Simulation {
+        /// The simulator's error message.
+        message: String,
+    },
     /// The quadratic of the return is not strictly concave.
     #[error("the return is not strictly concave in θ; no unique optimum")]
     NoOptimum,
@@ -309,7 +315,9 @@ impl Benchmark {
         let steps = reward.horizon + 1;
         let (repr, theta0) = match policy {
             PolicyKind::Dmp => {
-                let cfg = DmpConfig::default().goal(reward.goal).steps(steps, reward.horizon / 2);
+                let cfg = DmpConfig::default()
+                    .goal(reward.goal)
+                    .steps(steps, reward.horizon / 2);
                 let d = cfg.build()?;
                 let k = cfg.num_basis;
                 (Representation::Dmp(d), vec![0.0; k])
@@ -391,7 +399,11 @@ impl Benchmark {
     /// The noise-free movement for θ.
     pub fn movement(&self, theta: &[f64]) -> Result<Movement, TaskError> {
         let mut out = Rollout::default();
-        self.rollout(theta, None::<(&Exploration, &mut rand::rngs::SmallRng)>, &mut out)?;
+        self.rollout(
+            theta,
+            None::<(&Exploration, &mut rand::rngs::SmallRng)>,
+            &mut out,
+        )?;
         Ok(Movement {
             t: out.t,
             q: out.q,
@@ -403,7 +415,11 @@ impl Benchmark {
     /// Noise-free return J(θ) = Σ_k r_k.
     pub fn noise_free_return(&self, theta: &[f64]) -> Result<f64, TaskError> {
         let mut out = Rollout::default();
-        self.rollout(theta, None::<(&Exploration, &mut rand::rngs::SmallRng)>, &mut out)?;
+        self.rollout(
+            theta,
+            None::<(&Exploration, &mut rand::rngs::SmallRng)>,
+            &mut out,
+        )?;
         Ok(out.total_reward())
     }
 

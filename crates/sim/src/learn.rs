@@ -58,6 +58,15 @@ pub trait Task: Sync {
     ) -> Result<Sample, TaskError>;
     /// Noise-free return J(θ) and the simulation steps it cost.
     fn evaluate(&self, theta: &[f64]) -> Result<(f64, u64), TaskError>;
+    /// Noise-free return, simulation steps and named extra measurements (e.g.
+    /// the T-ball distance) of θ. Defaults to [`Task::evaluate`] with none.
+    fn evaluate_with_extras(
+        &self,
+        theta: &[f64],
+    ) -> Result<(f64, u64, Vec<(&'static str, f64)>), TaskError> {
+        let (j, steps) = self.evaluate(theta)?;
+        Ok((j, steps, Vec::new()))
+    }
     /// Normalised gap of a noise-free return, where the optimum is known.
     fn gap(&self, _noise_free_return: f64) -> Option<f64> {
         None
@@ -111,7 +120,8 @@ impl Task for BenchmarkTask {
         rng: &mut ChaCha8Rng,
     ) -> Result<Sample, TaskError> {
         let mut out = motorskill_primitives::rollout::Rollout::default();
-        self.bench.rollout(theta, Some((exploration, rng)), &mut out)?;
+        self.bench
+            .rollout(theta, Some((exploration, rng)), &mut out)?;
         Ok(Sample {
             sim_steps: out.len() as u64,
             scores: out.scores,
@@ -146,7 +156,9 @@ pub enum LearnError {
         source: EstimatorError,
     },
     /// The parameters or the return left the finite numbers: the step is too large.
-    #[error("learning diverged at iteration {iteration} (non-finite parameters or return); use a smaller step size")]
+    #[error(
+        "learning diverged at iteration {iteration} (non-finite parameters or return); use a smaller step size"
+    )]
     Diverged {
         /// The iteration.
         iteration: u64,
@@ -287,6 +299,8 @@ pub struct IterationInfo<'a> {
     pub theta: &'a [f64],
     /// Returns of this update's rollouts.
     pub rollout_returns: &'a [f64],
+    /// Named extra measurements of the noise-free θ (see [`Task::evaluate_with_extras`]).
+    pub extras: &'a [(&'static str, f64)],
 }
 
 /// Attached to a run from outside: progress, logs, early stopping.
@@ -355,7 +369,7 @@ pub fn learn(
     let s = task.num_steps();
     let m_per = config.rollouts_per_update;
     let mut theta = task.initial_theta();
-    let (mut j, mut steps) = task.evaluate(&theta)?;
+    let (mut j, mut steps, mut extras) = task.evaluate_with_extras(&theta)?;
     let mut rollouts: u64 = 0;
     let mut history = vec![IterationSummary {
         iteration: 0,
@@ -374,6 +388,7 @@ pub fn learn(
         step_size: 0.0,
         theta: &theta,
         rollout_returns: &[],
+        extras: &extras,
     };
     for o in observers.iter_mut() {
         if o.observe(&initial).is_break() {
@@ -390,8 +405,14 @@ pub fn learn(
             // Table 2: perturb θ at the start of each episode, no exploration
             // during it (Section 5.1); SPSA ±δ with the unperturbed run first.
             let mut prng = rollout_rng(config.seed, stream_iter, u32::MAX);
-            let pert = spsa(k, config.fd_delta, m_per - 1, FdReference::Forward, &mut prng)
-                .map_err(est_err)?;
+            let pert = spsa(
+                k,
+                config.fd_delta,
+                m_per - 1,
+                FdReference::Forward,
+                &mut prng,
+            )
+            .map_err(est_err)?;
             let evals: Vec<Result<(f64, u64), TaskError>> = pert
                 .par_chunks(k)
                 .map(|d| {
@@ -455,11 +476,12 @@ pub fn learn(
         if theta.iter().any(|t| !t.is_finite()) {
             return Err(LearnError::Diverged { iteration });
         }
-        let (jn, c) = task.evaluate(&theta)?;
+        let (jn, c, ex) = task.evaluate_with_extras(&theta)?;
         if !jn.is_finite() {
             return Err(LearnError::Diverged { iteration });
         }
         j = jn;
+        extras = ex;
         steps += cost + c;
         let gap = task.gap(j);
         history.push(IterationSummary {
@@ -478,6 +500,7 @@ pub fn learn(
             step_size: norm(&delta),
             theta: &theta,
             rollout_returns: &returns,
+            extras: &extras,
         };
         for o in observers.iter_mut() {
             if o.observe(&info).is_break() {

@@ -15,3 +15,4 @@
 pub mod benchmark;
 pub mod learn;
 pub mod tball;
+pub mod tball_task;
