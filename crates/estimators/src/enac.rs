@@ -7,8 +7,8 @@
 //! reported in [`Estimate::fisher`] is the averaged one, F/M.
 
 use crate::linalg::{
-    Cholesky, Lu, axpy, check_finite_matrix, condition_general, condition_symmetric, dot, gemm_abt,
-    pinv_solve_general, pinv_solve_symmetric,
+    Cholesky, Cond1, Lu, axpy, check_finite_matrix, condition_general, condition_symmetric, dot,
+    gemm_abt, norm1, pinv_solve_general, pinv_solve_symmetric,
 };
 use crate::{
     Estimate, EstimatorError, EstimatorKind, Fisher, GradientEstimator, Regularization,
@@ -80,7 +80,7 @@ struct Table5 {
     w: Vec<f64>,
     j0: f64,
     fisher: Vec<f64>,
-    cond: f64,
+    cond: Cond1,
 }
 
 /// Solves Table 5 for the parameters `off..off + n` of score sums stored
@@ -121,7 +121,7 @@ fn table5(
         }
     }
     check_finite_matrix(&f, F_NAME)?;
-    let cond = condition_symmetric(&f, n)?;
+    let cond = condition_symmetric(&f, n);
     let fisher: Vec<f64> = f.iter().map(|v| v / mf).collect();
     if let Regularization::PseudoInverse { rcond } = *reg {
         // Schur complement in J0: (M F − φφᵀ) w = M g − φ r̄, J0 = (r̄ − φᵀw)/M.
@@ -145,10 +145,10 @@ fn table5(
             cond,
         });
     }
-    if reg.is_none() && cond > max_condition {
+    if reg.is_none() && cond.value() > max_condition {
         return Err(EstimatorError::IllConditioned {
             matrix: F_NAME,
-            condition_number: cond,
+            condition_number: cond.value(),
             limit: max_condition,
         });
     }
@@ -168,7 +168,7 @@ fn table5(
     }
     let chol_s = Cholesky::new(&s, n).ok_or(EstimatorError::SingularMatrix { matrix: S_NAME })?;
     if reg.is_none() {
-        let bound = chol_s.condition_lower_bound();
+        let bound = norm1(&s, n) * chol_s.inverse_norm1();
         if bound > max_condition {
             return Err(EstimatorError::IllConditioned {
                 matrix: S_NAME,
@@ -315,7 +315,7 @@ impl Enac {
         let mut gradient = Vec::with_capacity(k);
         let mut j0s = Vec::with_capacity(blocks.len());
         let mut fishers = Vec::with_capacity(blocks.len());
-        let mut cond_max = 1.0_f64;
+        let mut cond: Option<Cond1> = None;
         let mut off = 0;
         for (bi, &n) in blocks.iter().enumerate() {
             check_rollouts("enac", &self.regularization, m, n)?;
@@ -330,7 +330,7 @@ impl Enac {
             )?;
             gradient.extend_from_slice(&sol.w);
             j0s.push(sol.j0);
-            cond_max = cond_max.max(sol.cond);
+            cond = Some(cond.map_or(sol.cond, |c| c.combine(sol.cond)));
             fishers.push((n, sol.fisher));
             off += n;
         }
@@ -340,11 +340,7 @@ impl Enac {
         } else {
             Fisher::block_diagonal(&fishers)
         };
-        let condition_number = if blocks.len() == 1 {
-            cond_max
-        } else {
-            condition_symmetric(fisher.as_slice(), k)?
-        };
+        let condition_number = cond.map_or(f64::INFINITY, Cond1::value);
         let mut est = Estimate::new(gradient, true);
         est.j0 = Some(j0s.iter().sum::<f64>() / j0s.len() as f64);
         est.baselines = j0s;
@@ -388,7 +384,7 @@ struct Table6 {
     w: Vec<f64>,
     b: Vec<f64>,
     fisher: Vec<f64>,
-    cond: f64,
+    cond: Cond1,
 }
 
 fn table6(
@@ -427,7 +423,7 @@ fn table6(
         }
     }
     check_finite_matrix(&f, F_NAME)?;
-    let cond = condition_general(&f, n)?;
+    let cond = condition_general(&f, n);
     let fisher: Vec<f64> = f.iter().map(|v| v / mf).collect();
     let phi_t = |x: &[f64], out: &mut [f64]| {
         // out (S) = Φᵀ x
@@ -459,10 +455,10 @@ fn table6(
         }
         return Ok(Table6 { w, b, fisher, cond });
     }
-    if reg.is_none() && cond > max_condition {
+    if reg.is_none() && cond.value() > max_condition {
         return Err(EstimatorError::IllConditioned {
             matrix: F_NAME,
-            condition_number: cond,
+            condition_number: cond.value(),
             limit: max_condition,
         });
     }
@@ -475,7 +471,7 @@ fn table6(
     let gm: Vec<f64> = freg.iter().zip(&ppt).map(|(fi, pi)| mf * fi - pi).collect();
     let lu_g = Lu::new(&gm, n).ok_or(EstimatorError::SingularMatrix { matrix: G_NAME })?;
     if reg.is_none() {
-        let bound = lu_g.condition_lower_bound();
+        let bound = norm1(&gm, n) * lu_g.inverse_norm1();
         if bound > max_condition {
             return Err(EstimatorError::IllConditioned {
                 matrix: G_NAME,
@@ -595,7 +591,7 @@ impl GradientEstimator for EnacTv {
         let mut baselines = Vec::with_capacity(blocks.len() * batch.num_steps());
         let mut fishers = Vec::with_capacity(blocks.len());
         let mut j0 = 0.0;
-        let mut cond = 1.0_f64;
+        let mut cond: Option<Cond1> = None;
         let mut off = 0;
         for &n in &blocks {
             check_rollouts("enac-tv", &self.regularization, m, n)?;
@@ -603,7 +599,7 @@ impl GradientEstimator for EnacTv {
             gradient.extend_from_slice(&sol.w);
             j0 += sol.b.iter().sum::<f64>();
             baselines.extend_from_slice(&sol.b);
-            cond = cond.max(sol.cond);
+            cond = Some(cond.map_or(sol.cond, |c| c.combine(sol.cond)));
             fishers.push((n, sol.fisher));
             off += n;
         }
@@ -611,15 +607,13 @@ impl GradientEstimator for EnacTv {
             let (n, f) = fishers.pop().unwrap_or_default();
             Fisher::new(n, f)?
         } else {
-            let f = Fisher::block_diagonal(&fishers);
-            cond = condition_general(f.as_slice(), k)?;
-            f
+            Fisher::block_diagonal(&fishers)
         };
         let mut est = Estimate::new(gradient, true);
         est.j0 = Some(j0 / blocks.len() as f64);
         est.baselines = baselines;
         est.fisher = Some(fisher);
-        est.condition_number = Some(cond);
+        est.condition_number = Some(cond.map_or(f64::INFINITY, Cond1::value));
         est.num_rollouts = m;
         est.mean_return = batch.mean_return();
         Ok(est)

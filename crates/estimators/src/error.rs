@@ -76,7 +76,7 @@ pub enum EstimatorError {
     IllConditioned {
         /// Which matrix.
         matrix: &'static str,
-        /// Its (estimated) 2-norm condition number.
+        /// Its 1-norm condition number κ₁ = ‖A‖₁‖A⁻¹‖₁.
         condition_number: f64,
         /// The limit set on the estimator.
         limit: f64,

@@ -119,8 +119,10 @@ pub struct Estimate {
     /// The averaged Fisher estimate of the batch (`None` for `fd`, or when
     /// switched off on a vanilla estimator).
     pub fisher: Option<Fisher>,
-    /// 2-norm condition number of the Fisher estimate before regularisation
-    /// (of the regression matrix for `fd`); ∞ if singular.
+    /// 1-norm condition number κ₁ = ‖F‖₁‖F⁻¹‖₁ of the Fisher estimate before
+    /// regularisation (of the regression matrix for `fd`), from its Cholesky
+    /// (LU for Table 6) factor; ∞ if singular. Block-diagonal:
+    /// max‖F_b‖₁ · max‖F_b⁻¹‖₁, the κ₁ of the block-diagonal matrix.
     pub condition_number: Option<f64>,
     /// The fitted value of the start state J0 (Eq. 44) where the estimator
     /// fits one: `enac` (the baseline b of Table 5), `enac-tv` (Σ_k b_k),

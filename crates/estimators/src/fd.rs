@@ -223,7 +223,7 @@ impl FiniteDifference {
             }
         }
         crate::linalg::check_finite_matrix(&a, NAME)?;
-        let cond = condition_symmetric(&a, k)?;
+        let cond = condition_symmetric(&a, k).value();
         let g = match self.regularization {
             Regularization::PseudoInverse { rcond } => pinv_solve_symmetric(&a, k, &rhs, rcond)?,
             reg => {

@@ -145,15 +145,18 @@ impl Cholesky {
         );
     }
 
-    /// (max L_ii / min L_ii)², a cheap lower bound of the condition number.
-    pub(crate) fn condition_lower_bound(&self) -> f64 {
-        let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
-        for i in 0..self.n {
-            let d = self.l[i + i * self.n];
-            lo = lo.min(d);
-            hi = hi.max(d);
-        }
-        (hi / lo).powi(2)
+    /// ‖A⁻¹‖₁, from n solves against the identity.
+    pub(crate) fn inverse_norm1(&self) -> f64 {
+        let n = self.n;
+        let mut inv = identity(n);
+        let mut buf = MemBuffer::new(StackReq::EMPTY);
+        llt::solve::solve_in_place(
+            view(&self.l, n),
+            MatMut::from_column_major_slice_mut(&mut inv, n, n),
+            Par::Seq,
+            MemStack::new(&mut buf),
+        );
+        norm1(&inv, n)
     }
 }
 
@@ -205,15 +208,68 @@ impl Lu {
         plu::solve::solve_in_place(lu, lu, perm, col_mut(b), Par::Seq, MemStack::new(&mut buf));
     }
 
-    /// max |U_ii| / min |U_ii|, a cheap lower bound of the condition number.
-    pub(crate) fn condition_lower_bound(&self) -> f64 {
-        let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
-        for i in 0..self.n {
-            let d = self.lu[i + i * self.n].abs();
-            lo = lo.min(d);
-            hi = hi.max(d);
+    /// ‖A⁻¹‖₁, from n solves against the identity.
+    pub(crate) fn inverse_norm1(&self) -> f64 {
+        let n = self.n;
+        let mut inv = identity(n);
+        let perm = PermRef::new_checked(&self.fwd, &self.bwd, n);
+        let mut buf = MemBuffer::new(plu::solve::solve_in_place_scratch::<usize, f64>(
+            n,
+            n,
+            Par::Seq,
+        ));
+        let lu = view(&self.lu, n);
+        plu::solve::solve_in_place(
+            lu,
+            lu,
+            perm,
+            MatMut::from_column_major_slice_mut(&mut inv, n, n),
+            Par::Seq,
+            MemStack::new(&mut buf),
+        );
+        norm1(&inv, n)
+    }
+}
+
+fn identity(n: usize) -> Vec<f64> {
+    let mut a = vec![0.0; n * n];
+    for i in 0..n {
+        a[i + i * n] = 1.0;
+    }
+    a
+}
+
+/// ‖A‖₁ = max column absolute sum.
+pub(crate) fn norm1(a: &[f64], n: usize) -> f64 {
+    a.chunks_exact(n.max(1))
+        .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+/// The 1-norm condition number κ₁ = ‖A‖₁‖A⁻¹‖₁ in parts, so that blocks of
+/// a block-diagonal matrix combine: κ₁ = max‖A_b‖₁ · max‖A_b⁻¹‖₁.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Cond1 {
+    pub(crate) norm: f64,
+    pub(crate) inv_norm: f64,
+}
+
+impl Cond1 {
+    /// κ₁ (∞ if singular).
+    pub(crate) fn value(self) -> f64 {
+        if self.inv_norm.is_finite() {
+            self.norm * self.inv_norm
+        } else {
+            f64::INFINITY
         }
-        hi / lo
+    }
+
+    /// The parts of the block-diagonal matrix with blocks `self` and `other`.
+    pub(crate) fn combine(self, other: Cond1) -> Cond1 {
+        Cond1 {
+            norm: self.norm.max(other.norm),
+            inv_norm: self.inv_norm.max(other.inv_norm),
+        }
     }
 }
 
@@ -294,24 +350,21 @@ pub(crate) fn svd_square(
     Ok((vals, u.zip(v)))
 }
 
-/// 2-norm condition number λ_max/λ_min of a symmetric positive semi-definite
-/// matrix (∞ if λ_min ≤ 0).
-pub(crate) fn condition_symmetric(a: &[f64], n: usize) -> Result<f64, EstimatorError> {
-    let (vals, _) = sym_eigen(a, n, false)?;
-    Ok(ratio(vals.first().copied(), vals.last().copied()))
+/// κ₁ of a symmetric positive semi-definite matrix, through its Cholesky
+/// factor (∞ if it is not numerically positive definite).
+pub(crate) fn condition_symmetric(a: &[f64], n: usize) -> Cond1 {
+    Cond1 {
+        norm: norm1(a, n),
+        inv_norm: Cholesky::new(a, n).map_or(f64::INFINITY, |c| c.inverse_norm1()),
+    }
 }
 
-/// 2-norm condition number σ_max/σ_min of a general square matrix.
-pub(crate) fn condition_general(a: &[f64], n: usize) -> Result<f64, EstimatorError> {
-    let (vals, _) = svd_square(a, n, false)?;
-    Ok(ratio(vals.last().copied(), vals.first().copied()))
-}
-
-fn ratio(lo: Option<f64>, hi: Option<f64>) -> f64 {
-    match (lo, hi) {
-        (Some(lo), Some(hi)) if lo > 0.0 => hi / lo,
-        (Some(_), Some(_)) => f64::INFINITY,
-        _ => 1.0,
+/// κ₁ of a general square matrix, through its partial-pivoting LU (∞ if a
+/// pivot vanishes).
+pub(crate) fn condition_general(a: &[f64], n: usize) -> Cond1 {
+    Cond1 {
+        norm: norm1(a, n),
+        inv_norm: Lu::new(a, n).map_or(f64::INFINITY, |c| c.inverse_norm1()),
     }
 }
 
@@ -414,10 +467,10 @@ mod tests {
         assert!((z[0] - exact[0]).abs() < 1e-14 && (z[1] - exact[1]).abs() < 1e-14);
         let w = pinv_solve_general(&a, 2, &[1.0, 2.0], 1e-12).unwrap();
         assert!((w[0] - exact[0]).abs() < 1e-14 && (w[1] - exact[1]).abs() < 1e-14);
-        let lam = [(7.0 - 5f64.sqrt()) / 2.0, (7.0 + 5f64.sqrt()) / 2.0];
-        let c = condition_symmetric(&a, 2).unwrap();
-        assert!((c - lam[1] / lam[0]).abs() < 1e-12);
-        assert!((condition_general(&a, 2).unwrap() - c).abs() < 1e-12);
+        // ‖A‖₁ = 5, A⁻¹ = [[3, −1], [−1, 4]]/11, ‖A⁻¹‖₁ = 5/11.
+        let c = condition_symmetric(&a, 2).value();
+        assert!((c - 25.0 / 11.0).abs() < 1e-12);
+        assert!((condition_general(&a, 2).value() - c).abs() < 1e-12);
     }
 
     #[test]
@@ -430,7 +483,8 @@ mod tests {
         let singular = [1.0, 2.0, 2.0, 4.0];
         assert!(Cholesky::new(&singular, 2).is_none());
         assert!(Lu::new(&singular, 2).is_none());
-        assert!(condition_symmetric(&singular, 2).unwrap() > 1e15);
+        assert!(condition_symmetric(&singular, 2).value() > 1e15);
+        assert!(condition_general(&singular, 2).value() > 1e15);
         // Minimum-norm solution of the rank-one system.
         let p = pinv_solve_symmetric(&singular, 2, &[1.0, 2.0], 1e-10).unwrap();
         assert!((p[0] - 0.2).abs() < 1e-12 && (p[1] - 0.4).abs() < 1e-12);

@@ -44,7 +44,7 @@ pub(crate) fn episode_fisher(batch: &RolloutBatch) -> Result<(Fisher, f64), Esti
         }
     }
     crate::linalg::check_finite_matrix(&f, "Fisher matrix ⟨T Tᵀ⟩")?;
-    let cond = condition_symmetric(&f, k)?;
+    let cond = condition_symmetric(&f, k).value();
     Ok((Fisher::new(k, f)?, cond))
 }
 
