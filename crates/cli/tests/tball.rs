@@ -1,0 +1,82 @@
+//! `motorskill tball` from the outside: a short run with its Foxglove log, and
+//! bad input (URDF problems, time step, counts).
+
+use std::path::Path;
+
+use assert_cmd::Command;
+
+const URDF: &str = include_str!("../../../robots/arm7.urdf");
+
+fn motorskill() -> Command {
+    Command::cargo_bin("motorskill").unwrap()
+}
+
+fn fails_with(args: &[&str], needle: &str) {
+    let out = motorskill().args(args).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{args:?} should fail with exit code 2");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(needle), "{args:?}: stderr {err:?} lacks {needle:?}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: not one line: {err:?}");
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+#[test]
+fn short_tball_run_logs_a_foxglove_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("tball.mcap");
+    let out = motorskill()
+        .args(["tball", "--rollouts", "15", "--batch", "15", "--log", log.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in ["imitation_distance", "final_distance", "rollouts"] {
+        assert!(v[key].is_number(), "summary lacks {key}");
+    }
+    assert_eq!(v["rollouts"], 15);
+    let bytes = std::fs::read(&log).unwrap();
+    let mut schemas = std::collections::BTreeMap::new();
+    for msg in mcap::MessageStream::new(&bytes).unwrap() {
+        let msg = msg.unwrap();
+        let schema = msg.channel.schema.as_ref().expect("schema");
+        assert_eq!(schema.encoding, "jsonschema");
+        assert_eq!(msg.channel.message_encoding, "json");
+        *schemas
+            .entry((msg.channel.topic.clone(), schema.name.clone()))
+            .or_insert(0u64) += 1;
+    }
+    let has = |topic: &str, schema: &str| schemas.keys().any(|(t, s)| t == topic && s == schema);
+    assert!(has("/tf", "foxglove.FrameTransforms"), "{schemas:?}");
+    assert!(has("/scene", "foxglove.SceneUpdate"), "{schemas:?}");
+    assert!(schemas.keys().any(|(t, _)| t == "/joint_states"));
+    assert!(schemas.keys().any(|(t, _)| t == "/learning/iteration"));
+}
+
+#[test]
+fn bad_tball_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let truncated = write(d, "truncated.urdf", &URDF[..URDF.len() / 2]);
+    let six = write(
+        d,
+        "six.urdf",
+        &URDF.replace(r#"<joint name="wrist_deviation" type="revolute">"#, r#"<joint name="wrist_deviation" type="fixed">"#),
+    );
+    let nobat = write(d, "nobat.urdf", &URDF.replace("bat_link", "stick_link"));
+    fails_with(&["tball", "--urdf", &format!("{}/missing.urdf", d.display())], "cannot read URDF");
+    fails_with(&["tball", "--urdf", &truncated], "URDF");
+    fails_with(&["tball", "--urdf", &six], "revolute");
+    fails_with(&["tball", "--urdf", &nobat], "bat");
+    fails_with(&["tball", "--physics-dt=-0.001"], "physics_dt");
+    fails_with(&["tball", "--physics-dt", "0"], "physics_dt");
+    fails_with(&["tball", "--physics-dt", "0.01"], "physics_dt");
+    fails_with(&["tball", "--rollouts", "0"], "rollouts");
+    fails_with(&["tball", "--batch", "5"], "needs at least 11");
+    fails_with(&["tball", "--sigma", "0"], "sigma");
+    fails_with(&["tball", "--log", &format!("{}/no/dir/t.mcap", d.display())], "cannot create log");
+}
