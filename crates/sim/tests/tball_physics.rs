@@ -206,7 +206,9 @@ fn rejects_bad_trajectories() {
     ));
     let mut t = hold(&sim, 5);
     t.q[3][2] = f64::NAN;
-    let err = sim.episode(&t, false).err().expect("NaN is rejected");
+    let Err(err) = sim.episode(&t, false) else {
+        panic!("NaN is rejected")
+    };
     assert!(matches!(
         err,
         TballError::TrajectoryNotFinite {

@@ -29,9 +29,9 @@ fn seven_revolute_joints_with_expected_axes() {
     ];
     for (j, (name, axis)) in revolute.iter().zip(expected) {
         assert_eq!(j.name, name);
-        for k in 0..3 {
+        for (got, want) in j.axis.xyz.iter().zip(axis) {
             assert!(
-                (j.axis.xyz[k] - axis[k]).abs() < 1e-12,
+                (got - want).abs() < 1e-12,
                 "axis of {name}: {:?}",
                 j.axis.xyz
             );

@@ -85,17 +85,11 @@ pub fn demonstration_swing(sim: &TballSim) -> JointTrajectory {
     sim.demo_design().trajectory(sim.config().policy_dt)
 }
 
-/// Quintic Hermite segment on [0, T]: value, velocity, acceleration at time t.
-fn quintic(
-    p0: f64,
-    v0: f64,
-    a0: f64,
-    p1: f64,
-    v1: f64,
-    a1: f64,
-    t_total: f64,
-    t: f64,
-) -> (f64, f64, f64) {
+/// Quintic Hermite segment on [0, T] from (p, v, a) `from` to `to`: value, velocity and
+/// acceleration at time t.
+fn quintic(from: [f64; 3], to: [f64; 3], t_total: f64, t: f64) -> (f64, f64, f64) {
+    let [p0, v0, a0] = from;
+    let [p1, v1, a1] = to;
     let tt = t_total;
     let s = (t / tt).clamp(0.0, 1.0);
     let d = p1 - p0 - v0 * tt - 0.5 * a0 * tt * tt;
@@ -149,23 +143,15 @@ impl SwingDesign {
                     (self.start[j], 0.0, 0.0)
                 } else if t <= t2 {
                     quintic(
-                        self.start[j],
-                        0.0,
-                        0.0,
-                        self.contact[j],
-                        self.contact_velocity[j],
-                        0.0,
+                        [self.start[j], 0.0, 0.0],
+                        [self.contact[j], self.contact_velocity[j], 0.0],
                         self.t_down,
                         t - t1,
                     )
                 } else if t <= t3 {
                     quintic(
-                        self.contact[j],
-                        self.contact_velocity[j],
-                        0.0,
-                        self.end[j],
-                        0.0,
-                        0.0,
+                        [self.contact[j], self.contact_velocity[j], 0.0],
+                        [self.end[j], 0.0, 0.0],
                         self.t_follow,
                         t - t2,
                     )
@@ -321,9 +307,9 @@ mod tests {
 
     #[test]
     fn quintic_meets_boundary_conditions() {
-        let (p, v, a) = quintic(1.0, 0.5, 0.2, -2.0, 3.0, -1.0, 0.7, 0.0);
+        let (p, v, a) = quintic([1.0, 0.5, 0.2], [-2.0, 3.0, -1.0], 0.7, 0.0);
         assert!((p - 1.0).abs() < 1e-12 && (v - 0.5).abs() < 1e-12 && (a - 0.2).abs() < 1e-12);
-        let (p, v, a) = quintic(1.0, 0.5, 0.2, -2.0, 3.0, -1.0, 0.7, 0.7);
+        let (p, v, a) = quintic([1.0, 0.5, 0.2], [-2.0, 3.0, -1.0], 0.7, 0.7);
         assert!((p + 2.0).abs() < 1e-9 && (v - 3.0).abs() < 1e-9 && (a + 1.0).abs() < 1e-9);
     }
 }

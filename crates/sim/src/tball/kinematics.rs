@@ -82,7 +82,8 @@ impl ArmModel {
                         Unit::try_new(axis, 1e-9).ok_or_else(|| TballError::UrdfUnsupported {
                             message: format!("joint {} has a zero axis", j.name),
                         })?;
-                    if !(j.limit.lower < j.limit.upper) {
+                    let ordered = j.limit.lower < j.limit.upper;
+                    if !ordered {
                         return Err(TballError::UrdfUnsupported {
                             message: format!(
                                 "joint {} has lower limit {} >= upper limit {}",
@@ -90,7 +91,8 @@ impl ArmModel {
                             ),
                         });
                     }
-                    if !(j.limit.effort > 0.0) {
+                    let positive = j.limit.effort > 0.0;
+                    if !positive {
                         return Err(TballError::UrdfUnsupported {
                             message: format!("joint {} has a non-positive effort limit", j.name),
                         });

@@ -308,7 +308,7 @@ impl TballSim {
             mb.forward_kinematics(&bodies, true);
             mb.damping_mut().fill(config.joint_damping as Real);
             let ndofs = mb.ndofs();
-            let mut disp = vec![0.0 as Real; ndofs];
+            let mut disp: Vec<Real> = vec![0.0; ndofs];
             for j in 0..NUM_JOINTS {
                 let link = mb
                     .link(joint_links[j])
