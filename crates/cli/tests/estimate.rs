@@ -1,0 +1,242 @@
+//! `motorskill estimate` on small batch files (SPEC 3.1).
+
+use std::path::PathBuf;
+
+use assert_cmd::Command;
+
+fn write(dir: &tempfile::TempDir, name: &str, text: &str) -> PathBuf {
+    let path = dir.path().join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn motorskill() -> Command {
+    Command::cargo_bin("motorskill").unwrap()
+}
+
+/// Three rollouts, K = 1, S = 1, returns exactly R = 2 T + 5.
+const LINEAR: &str = r#"{"rollouts": [
+  {"scores": [[-1.0]], "rewards": [3.0]},
+  {"scores": [[0.5]], "rewards": [6.0]},
+  {"scores": [[2.0]], "rewards": [9.0]}
+]}"#;
+
+fn json_out(args: &[&str]) -> serde_json::Value {
+    let out = motorskill().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn fails_with(args: &[&str], needle: &str) {
+    let out = motorskill().args(args).output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "stdout: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("error: "), "stderr: {err}");
+    assert!(err.contains(needle), "stderr {err:?} lacks {needle:?}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+}
+
+#[test]
+fn enac_json_recovers_the_linear_return() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(&dir, "b.json", LINEAR);
+    let v = json_out(&[
+        "estimate",
+        "--estimator",
+        "enac",
+        "--input",
+        f.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["estimator"], "enac");
+    let g = v["gradient"].as_array().unwrap();
+    assert_eq!(g.len(), 1);
+    assert!((g[0].as_f64().unwrap() - 2.0).abs() < 1e-12);
+    assert_eq!(v.as_object().unwrap().len(), 2);
+}
+
+#[test]
+fn every_likelihood_ratio_estimator_runs_and_text_output_is_readable() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(&dir, "b.json", LINEAR);
+    for name in ["reinforce", "gpomdp", "enac", "enac-tv"] {
+        let v = json_out(&[
+            "estimate",
+            "--estimator",
+            name,
+            "--input",
+            f.to_str().unwrap(),
+            "--json",
+        ]);
+        assert_eq!(v["estimator"], name);
+        assert!(v["gradient"][0].as_f64().unwrap().is_finite());
+    }
+    let out = motorskill()
+        .args([
+            "estimate",
+            "--estimator",
+            "reinforce",
+            "--input",
+            f.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("estimator: reinforce (3 rollouts)"), "{text}");
+    assert!(text.contains("gradient:"), "{text}");
+}
+
+#[test]
+fn fd_reads_a_perturbation_file() {
+    let dir = tempfile::tempdir().unwrap();
+    // J = 3 Δθ0 − Δθ1 + 7, central Kiefer–Wolfowitz design.
+    let f = write(
+        &dir,
+        "fd.json",
+        r#"{"perturbations": [[0.1, 0], [-0.1, 0], [0, 0.1], [0, -0.1]], "returns": [7.3, 6.7, 6.9, 7.1]}"#,
+    );
+    let v = json_out(&[
+        "estimate",
+        "--estimator",
+        "fd",
+        "--input",
+        f.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["estimator"], "fd");
+    let g: Vec<f64> = v["gradient"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!(
+        (g[0] - 3.0).abs() < 1e-9 && (g[1] + 1.0).abs() < 1e-9,
+        "{g:?}"
+    );
+}
+
+#[test]
+fn bad_inputs_are_one_line_errors_with_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str, text: &str| write(&dir, name, text).to_str().unwrap().to_string();
+    let ragged = p(
+        "ragged.json",
+        r#"{"rollouts": [{"scores": [[1, 2], [3]], "rewards": [1, 2]}]}"#,
+    );
+    fails_with(
+        &["estimate", "--estimator", "reinforce", "--input", &ragged],
+        "rollout 0, step 1",
+    );
+    let uneven = p(
+        "uneven.json",
+        r#"{"rollouts": [{"scores": [[1]], "rewards": [1]}, {"scores": [[1], [2]], "rewards": [1, 2]}]}"#,
+    );
+    fails_with(
+        &["estimate", "--estimator", "gpomdp", "--input", &uneven],
+        "rollout 1 has 2 rewards",
+    );
+    let nan = p(
+        "nan.json",
+        r#"{"rollouts": [{"scores": [[NaN]], "rewards": [1]}]}"#,
+    );
+    fails_with(
+        &["estimate", "--estimator", "enac", "--input", &nan],
+        "SPEC 3.1",
+    );
+    let inf = p(
+        "inf.json",
+        r#"{"rollouts": [{"scores": [[1e999]], "rewards": [1]}]}"#,
+    );
+    fails_with(
+        &["estimate", "--estimator", "enac", "--input", &inf],
+        "SPEC 3.1",
+    );
+    let unknown = p(
+        "unknown.json",
+        r#"{"rollouts": [{"scores": [[1]], "rewards": [1], "reward": [2]}]}"#,
+    );
+    fails_with(
+        &["estimate", "--estimator", "enac", "--input", &unknown],
+        "unknown field `reward`",
+    );
+    let missing = p("missing.json", r#"{"rollouts": [{"scores": [[1]]}]}"#);
+    fails_with(
+        &["estimate", "--estimator", "enac", "--input", &missing],
+        "missing field `rewards`",
+    );
+    let other = p("other.json", r#"{"data": []}"#);
+    fails_with(
+        &["estimate", "--estimator", "enac", "--input", &other],
+        "expected key `rollouts`",
+    );
+    let not_json = p("bad.json", "rollouts: 3");
+    fails_with(
+        &["estimate", "--estimator", "enac", "--input", &not_json],
+        "SPEC 3.1",
+    );
+    // Two rollouts, two parameters: eNAC needs three without regularisation.
+    let few = p(
+        "few.json",
+        r#"{"rollouts": [{"scores": [[1, 0]], "rewards": [1]}, {"scores": [[0, 1]], "rewards": [2]}]}"#,
+    );
+    fails_with(
+        &["estimate", "--estimator", "enac", "--input", &few],
+        "needs at least 3 rollouts",
+    );
+    let v = json_out(&[
+        "estimate",
+        "--estimator",
+        "enac",
+        "--input",
+        &few,
+        "--tikhonov",
+        "0.1",
+        "--json",
+    ]);
+    assert!(v["gradient"][0].as_f64().unwrap().is_finite());
+    // Wrong file kind for the estimator.
+    fails_with(
+        &["estimate", "--estimator", "fd", "--input", &few],
+        "perturbations file",
+    );
+    let fd = p(
+        "fd.json",
+        r#"{"perturbations": [[0.1], [0.2]], "returns": [1, 2]}"#,
+    );
+    fails_with(
+        &["estimate", "--estimator", "enac", "--input", &fd],
+        "rollouts file",
+    );
+    let missing_file = dir.path().join("nope.json");
+    fails_with(
+        &[
+            "estimate",
+            "--estimator",
+            "enac",
+            "--input",
+            missing_file.to_str().unwrap(),
+        ],
+        "cannot read batch file",
+    );
+}
+
+#[test]
+fn unknown_estimator_is_a_usage_error() {
+    let out = motorskill()
+        .args(["estimate", "--estimator", "natural", "--input", "x.json"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown estimator `natural`"));
+}
