@@ -169,11 +169,16 @@ impl Observer for ProgressObserver {
         self.bar.set_position(info.rollouts);
         match info.gap {
             Some(g) => self.bar.set_message(format!("gap {g:.3e}")),
-            None => self.bar.set_message(format!("J {:.4}", info.noise_free_return)),
+            None => self
+                .bar
+                .set_message(format!("J {:.4}", info.noise_free_return)),
         }
         ControlFlow::Continue(())
     }
 }
+
+/// Computes the named scalars of an iteration record.
+type ExtrasFn<'a> = Box<dyn Fn(&IterationInfo<'_>) -> BTreeMap<String, f64> + 'a>;
 
 /// Logs every update to an MCAP run log; remembers the first write error and
 /// stops the run on it.
@@ -182,7 +187,7 @@ pub struct LogObserver<'a> {
     run: String,
     /// The first error, if any.
     pub error: Option<LogError>,
-    extras: Box<dyn Fn(&IterationInfo<'_>) -> BTreeMap<String, f64> + 'a>,
+    extras: ExtrasFn<'a>,
 }
 
 impl<'a> LogObserver<'a> {
@@ -197,7 +202,10 @@ impl<'a> LogObserver<'a> {
     }
 
     /// Adds named scalars to every iteration record.
-    pub fn with_extras(mut self, f: impl Fn(&IterationInfo<'_>) -> BTreeMap<String, f64> + 'a) -> Self {
+    pub fn with_extras(
+        mut self,
+        f: impl Fn(&IterationInfo<'_>) -> BTreeMap<String, f64> + 'a,
+    ) -> Self {
         self.extras = Box::new(f);
         self
     }
@@ -216,13 +224,10 @@ impl Observer for LogObserver<'_> {
             theta: info.theta.to_vec(),
             extras: (self.extras)(info),
         };
-        let result = self
-            .log
-            .log_iteration_in(&self.run, &rec)
-            .and_then(|()| {
-                self.log
-                    .log_rollout_returns_in(&self.run, info.iteration, info.rollout_returns)
-            });
+        let result = self.log.log_iteration_in(&self.run, &rec).and_then(|()| {
+            self.log
+                .log_rollout_returns_in(&self.run, info.iteration, info.rollout_returns)
+        });
         match result {
             Ok(()) => ControlFlow::Continue(()),
             Err(e) => {
@@ -259,7 +264,10 @@ pub fn run(args: &LearnArgs) -> Result<()> {
     };
     init_threads(settings.threads);
     let interrupt = interrupt_flag();
-    let label = format!("{} {} {}", settings.policy, settings.task, settings.estimator);
+    let label = format!(
+        "{} {} {}",
+        settings.policy, settings.task, settings.estimator
+    );
     let mut progress = ProgressObserver::new(settings.rollouts as u64, &label);
     let mut stop = InterruptObserver(Arc::clone(&interrupt));
     let start = Instant::now();
@@ -315,7 +323,10 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         println!("θ = [{}]", th.join(", "));
     }
     if result.stopped && interrupt.load(Ordering::SeqCst) {
-        eprintln!("interrupted: kept {} updates; log finished", result.iterations);
+        eprintln!(
+            "interrupted: kept {} updates; log finished",
+            result.iterations
+        );
         std::process::exit(130);
     }
     Ok(())

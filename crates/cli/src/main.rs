@@ -8,9 +8,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use motorskill_cli::{
-    compare, estimate, learn, optimum, plot_cmd, rollout, tball_cmd,
-};
+use motorskill_cli::{compare, estimate, learn, optimum, plot_cmd, rollout, tball_cmd};
 
 /// Reinforcement learning of motor primitives with policy gradients
 /// (Peters & Schaal 2008).

@@ -20,12 +20,14 @@ pub struct OptimumArgs {
 
 /// Parses a policy name for clap.
 pub fn parse_policy(s: &str) -> Result<PolicyKind, String> {
-    s.parse().map_err(|e: motorskill_sim::benchmark::TaskError| e.to_string())
+    s.parse()
+        .map_err(|e: motorskill_sim::benchmark::TaskError| e.to_string())
 }
 
 /// Parses a task name for clap.
 pub fn parse_task(s: &str) -> Result<TaskKind, String> {
-    s.parse().map_err(|e: motorskill_sim::benchmark::TaskError| e.to_string())
+    s.parse()
+        .map_err(|e: motorskill_sim::benchmark::TaskError| e.to_string())
 }
 
 /// Runs `motorskill optimum`.
@@ -43,7 +45,10 @@ pub fn run(args: &OptimumArgs) -> Result<()> {
         println!("{v}");
     } else {
         println!("{} on {}: J(θ0) = {:.12e}", args.policy, args.task, opt.j0);
-        println!("{} on {}: J(θ*) = {:.12e}", args.policy, args.task, opt.j_star);
+        println!(
+            "{} on {}: J(θ*) = {:.12e}",
+            args.policy, args.task, opt.j_star
+        );
         let th: Vec<String> = opt.theta_star.iter().map(|v| format!("{v:.12e}")).collect();
         println!("θ* = [{}]", th.join(", "));
     }

@@ -52,7 +52,10 @@ pub fn read_theta(path: &std::path::Path) -> Result<Vec<f64>> {
             .get("theta")
             .or_else(|| o.get("theta_star"))
             .with_context(|| format!("θ file {} has no \"theta\" array", path.display()))?,
-        _ => bail!("θ file {} must hold a JSON array of numbers", path.display()),
+        _ => bail!(
+            "θ file {} must hold a JSON array of numbers",
+            path.display()
+        ),
     };
     let arr = arr
         .as_array()
@@ -73,7 +76,10 @@ pub fn run(args: &RolloutArgs) -> Result<()> {
         Some(p) => read_theta(p)?,
         None => bench.theta0().to_vec(),
     };
-    let noise = args.sigma.map(|s| Exploration::ar1(s, args.rho)).transpose()?;
+    let noise = args
+        .sigma
+        .map(|s| Exploration::ar1(s, args.rho))
+        .transpose()?;
     check_writable(&args.out)?;
     let mut out = Rollout::default();
     match &noise {
@@ -81,7 +87,11 @@ pub fn run(args: &RolloutArgs) -> Result<()> {
             let mut rng = rollout_rng(args.seed, 0, 0);
             bench.rollout(&theta, Some((ex, &mut rng)), &mut out)?;
         }
-        None => bench.rollout(&theta, None::<(&Exploration, &mut rand_chacha::ChaCha8Rng)>, &mut out)?,
+        None => bench.rollout(
+            &theta,
+            None::<(&Exploration, &mut rand_chacha::ChaCha8Rng)>,
+            &mut out,
+        )?,
     }
     let mut csv = String::from("k,t,q,qd,qdd,reward\n");
     for k in 0..out.len() {

@@ -206,7 +206,10 @@ impl RunSettings {
     pub fn learn_config(&self) -> Result<LearnConfig> {
         let estimator = self.estimator_kind()?;
         if !(self.step_size.is_finite() && self.step_size > 0.0) {
-            bail!("invalid step-size {}: must be finite and > 0", self.step_size);
+            bail!(
+                "invalid step-size {}: must be finite and > 0",
+                self.step_size
+            );
         }
         if !(self.ridge.is_finite() && self.ridge >= 0.0) {
             bail!("invalid ridge {}: must be finite and >= 0", self.ridge);

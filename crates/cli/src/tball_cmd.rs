@@ -22,7 +22,9 @@ use crate::foxglove::{
     SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3, add_frame_transforms_channel,
     add_scene_update_channel, write_frame_transforms, write_scene_update,
 };
-use crate::learn::{InterruptObserver, LogObserver, ProgressObserver, init_threads, interrupt_flag};
+use crate::learn::{
+    InterruptObserver, LogObserver, ProgressObserver, init_threads, interrupt_flag,
+};
 use crate::mcaplog::{JointStateRecord, RunLog};
 
 /// Arguments of `motorskill tball`.
@@ -106,7 +108,10 @@ pub fn run(args: &TballArgs) -> Result<()> {
         bail!("invalid --rollouts 0: at least one rollout is needed");
     }
     if !(args.step_size.is_finite() && args.step_size > 0.0) {
-        bail!("invalid --step-size {}: must be finite and > 0", args.step_size);
+        bail!(
+            "invalid --step-size {}: must be finite and > 0",
+            args.step_size
+        );
     }
     let exploration = Exploration::white(args.sigma).context("invalid --sigma")?;
     let sim = build_sim(args)?;
@@ -215,14 +220,25 @@ pub fn run(args: &TballArgs) -> Result<()> {
         println!(
             "imitation: {:.2} m ({}); after {} rollouts of eNAC: {:.2} m ({}); {elapsed:.1} s",
             imitation.episode.distance,
-            if imitation.episode.hit { "hit" } else { "missed" },
+            if imitation.episode.hit {
+                "hit"
+            } else {
+                "missed"
+            },
             result.rollouts,
             final_swing.episode.distance,
-            if final_swing.episode.hit { "hit" } else { "missed" },
+            if final_swing.episode.hit {
+                "hit"
+            } else {
+                "missed"
+            },
         );
     }
     if result.stopped && interrupt.load(Ordering::SeqCst) {
-        eprintln!("interrupted: kept {} updates; log finished", result.iterations);
+        eprintln!(
+            "interrupted: kept {} updates; log finished",
+            result.iterations
+        );
         std::process::exit(130);
     }
     Ok(())
@@ -277,11 +293,19 @@ fn write_scene(log: &mut RunLog, rec: &Recording) -> Result<()> {
     let ts = Timestamp::from_secs_f64(rec.times.first().copied().unwrap_or(0.0));
     let mut entities = Vec::new();
     // Rapier's cylinders lie along y, Foxglove's along z.
-    let y_from_z = Quaternion::from_axis_angle(Vector3::new(1.0, 0.0, 0.0), -std::f64::consts::FRAC_PI_2);
+    let y_from_z =
+        Quaternion::from_axis_angle(Vector3::new(1.0, 0.0, 0.0), -std::f64::consts::FRAC_PI_2);
     for (i, shape) in rec.shapes.iter().enumerate() {
-        let frame = if shape.owner == "tee" { "world" } else { shape.owner.as_str() };
+        let frame = if shape.owner == "tee" {
+            "world"
+        } else {
+            shape.owner.as_str()
+        };
         let mut e = SceneEntity::new(ts, frame, format!("{}-{i}", shape.owner));
-        let pose = Pose::new(vec3(shape.local_pose.translation), quat(shape.local_pose.rotation));
+        let pose = Pose::new(
+            vec3(shape.local_pose.translation),
+            quat(shape.local_pose.rotation),
+        );
         let color = match shape.owner.as_str() {
             "ball" => Color::rgba(0.95, 0.95, 0.9, 1.0),
             "tee" => Color::rgba(0.9, 0.5, 0.1, 1.0),
@@ -299,7 +323,10 @@ fn write_scene(log: &mut RunLog, rec: &Recording) -> Result<()> {
                 size: Vector3::new(2.0 * radius, 2.0 * radius, 2.0 * radius),
                 color,
             }),
-            ShapeKind::Cylinder { radius, half_height } => e.cylinders.push(CylinderPrimitive {
+            ShapeKind::Cylinder {
+                radius,
+                half_height,
+            } => e.cylinders.push(CylinderPrimitive {
                 pose: Pose::new(pose.position, pose.orientation * y_from_z),
                 size: Vector3::new(2.0 * radius, 2.0 * radius, 2.0 * half_height),
                 bottom_scale: 1.0,

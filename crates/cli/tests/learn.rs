@@ -12,16 +12,27 @@ fn motorskill() -> Command {
 
 fn json_out(args: &[&str]) -> serde_json::Value {
     let out = motorskill().args(args).output().unwrap();
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
 /// Runs and expects exit code 2, one error line mentioning `needle`, nothing on stdout.
 fn fails_with(args: &[&str], needle: &str) {
     let out = motorskill().args(args).output().unwrap();
-    assert_eq!(out.status.code(), Some(2), "{args:?} should fail with exit code 2");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{args:?} should fail with exit code 2"
+    );
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains(needle), "{args:?}: stderr {err:?} lacks {needle:?}");
+    assert!(
+        err.contains(needle),
+        "{args:?}: stderr {err:?} lacks {needle:?}"
+    );
     assert!(out.stdout.is_empty(), "{args:?} printed to stdout");
 }
 
@@ -38,8 +49,14 @@ fn files_in(dir: &Path) -> Vec<String> {
 /// any machine that runs the tests.
 #[test]
 fn optimum_values_match_readme() {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
-    for (p, t) in [("dmp", "reach"), ("dmp", "via"), ("spline", "reach"), ("spline", "via")] {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
+    for (p, t) in [
+        ("dmp", "reach"),
+        ("dmp", "via"),
+        ("spline", "reach"),
+        ("spline", "via"),
+    ] {
         let prefix = format!("| {p} | {t} | ");
         let row = readme
             .lines()
@@ -54,8 +71,14 @@ fn optimum_values_match_readme() {
         let (j0, js) = (nums[0], nums[1]);
         let v = json_out(&["optimum", "--policy", p, "--task", t, "--json"]);
         let (a, b) = (v["j0"].as_f64().unwrap(), v["j_star"].as_f64().unwrap());
-        assert!(((a - j0) / j0).abs() < 1e-9, "{p} {t}: J(θ0) {a} vs README {j0}");
-        assert!(((b - js) / js).abs() < 1e-9, "{p} {t}: J(θ*) {b} vs README {js}");
+        assert!(
+            ((a - j0) / j0).abs() < 1e-9,
+            "{p} {t}: J(θ0) {a} vs README {j0}"
+        );
+        assert!(
+            ((b - js) / js).abs() < 1e-9,
+            "{p} {t}: J(θ*) {b} vs README {js}"
+        );
         assert!(b > a, "{p} {t}: the optimum must beat θ0");
         assert_eq!(v["theta_star"].as_array().unwrap().len(), 10);
         // Two runs agree bit for bit.
@@ -67,7 +90,17 @@ fn optimum_values_match_readme() {
 #[test]
 fn learn_enac_dmp_reach_reaches_the_headline_gap() {
     let v = json_out(&[
-        "learn", "--policy", "dmp", "--task", "reach", "--estimator", "enac", "--rollouts", "1000", "--seed", "0",
+        "learn",
+        "--policy",
+        "dmp",
+        "--task",
+        "reach",
+        "--estimator",
+        "enac",
+        "--rollouts",
+        "1000",
+        "--seed",
+        "0",
         "--json",
     ]);
     let gap = v["final_gap"].as_f64().unwrap();
@@ -80,14 +113,26 @@ fn learn_enac_dmp_reach_reaches_the_headline_gap() {
 #[test]
 fn learn_is_identical_for_any_thread_count() {
     for est in ["enac", "gpomdp", "fd", "enac-tv"] {
-        let base = ["learn", "--estimator", est, "--rollouts", "300", "--seed", "7", "--json"];
+        let base = [
+            "learn",
+            "--estimator",
+            est,
+            "--rollouts",
+            "300",
+            "--seed",
+            "7",
+            "--json",
+        ];
         let mut one: Vec<&str> = base.to_vec();
         one.extend(["--threads", "1"]);
         let mut two: Vec<&str> = base.to_vec();
         two.extend(["--threads", "2"]);
         let (a, b) = (json_out(&one), json_out(&two));
         for key in ["final_gap", "final_return", "rollouts", "theta"] {
-            assert_eq!(a[key], b[key], "{est}: {key} differs between 1 and 2 threads");
+            assert_eq!(
+                a[key], b[key],
+                "{est}: {key} differs between 1 and 2 threads"
+            );
         }
     }
 }
@@ -96,24 +141,44 @@ fn learn_is_identical_for_any_thread_count() {
 fn learn_config_file_and_flags() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("run.toml");
-    std::fs::write(&cfg, "policy = \"spline\"\ntask = \"via\"\nestimator = \"enac\"\nrollouts = 60\nsigma = 0.5\n").unwrap();
+    std::fs::write(
+        &cfg,
+        "policy = \"spline\"\ntask = \"via\"\nestimator = \"enac\"\nrollouts = 60\nsigma = 0.5\n",
+    )
+    .unwrap();
     let v = json_out(&["learn", "--config", cfg.to_str().unwrap(), "--json"]);
     assert_eq!(v["policy"], "spline");
     assert_eq!(v["task"], "via");
     assert_eq!(v["rollouts"], 60);
     // A flag wins over the file.
-    let v = json_out(&["learn", "--config", cfg.to_str().unwrap(), "--rollouts", "30", "--json"]);
+    let v = json_out(&[
+        "learn",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--rollouts",
+        "30",
+        "--json",
+    ]);
     assert_eq!(v["rollouts"], 30);
 }
 
 /// Reads an MCAP file with the mcap crate: topics → (schema name, schema
 /// encoding, message encoding, count), and the metadata.
-fn inspect(path: &Path) -> (BTreeMap<String, (String, String, String, u64)>, BTreeMap<String, String>) {
+fn inspect(
+    path: &Path,
+) -> (
+    BTreeMap<String, (String, String, String, u64)>,
+    BTreeMap<String, String>,
+) {
     let bytes = std::fs::read(path).unwrap();
     let mut channels = BTreeMap::new();
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
         let msg = msg.unwrap();
-        let schema = msg.channel.schema.as_ref().expect("every channel has a schema");
+        let schema = msg
+            .channel
+            .schema
+            .as_ref()
+            .expect("every channel has a schema");
         let e = channels.entry(msg.channel.topic.clone()).or_insert((
             schema.name.clone(),
             schema.encoding.clone(),
@@ -123,7 +188,9 @@ fn inspect(path: &Path) -> (BTreeMap<String, (String, String, String, u64)>, BTr
         e.3 += 1;
         let _: serde_json::Value = serde_json::from_slice(&msg.data).expect("JSON message");
     }
-    let summary = mcap::Summary::read(&bytes).unwrap().expect("finished file has a summary");
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("finished file has a summary");
     let mut meta = BTreeMap::new();
     for idx in &summary.metadata_indexes {
         let m = mcap::read::metadata(&bytes, idx).unwrap();
@@ -136,7 +203,16 @@ fn inspect(path: &Path) -> (BTreeMap<String, (String, String, String, u64)>, BTr
 fn learn_log_reads_back() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("run.mcap");
-    let v = json_out(&["learn", "--rollouts", "150", "--batch", "15", "--log", log.to_str().unwrap(), "--json"]);
+    let v = json_out(&[
+        "learn",
+        "--rollouts",
+        "150",
+        "--batch",
+        "15",
+        "--log",
+        log.to_str().unwrap(),
+        "--json",
+    ]);
     let iterations = v["iterations"].as_u64().unwrap();
     assert_eq!(iterations, 10);
     let (channels, meta) = inspect(&log);
@@ -145,9 +221,16 @@ fn learn_log_reads_back() {
         assert_eq!(menc, "json", "{topic}");
         assert!(!schema.is_empty());
     }
-    assert_eq!(channels["/learning/iteration"].3, iterations + 1, "one record per update plus the start");
+    assert_eq!(
+        channels["/learning/iteration"].3,
+        iterations + 1,
+        "one record per update plus the start"
+    );
     assert_eq!(channels["/learning/rollout"].3, iterations + 1);
-    assert_eq!(channels["/trajectory"].3, 201, "the final movement, one message per step");
+    assert_eq!(
+        channels["/trajectory"].3, 201,
+        "the final movement, one message per step"
+    );
     let config: serde_json::Value = serde_json::from_str(&meta["config"]).unwrap();
     assert_eq!(config["settings"]["rollouts"], 150);
     assert_eq!(config["settings"]["estimator"], "enac");
@@ -163,17 +246,34 @@ fn interrupted_learn_keeps_a_finished_log() {
     let log = dir.path().join("long.mcap");
     let bin = assert_cmd::cargo::cargo_bin("motorskill");
     let child = Std::new(bin)
-        .args(["learn", "--estimator", "enac-tv", "--rollouts", "100000000", "--log", log.to_str().unwrap(), "--json"])
+        .args([
+            "learn",
+            "--estimator",
+            "enac-tv",
+            "--rollouts",
+            "100000000",
+            "--log",
+            log.to_str().unwrap(),
+            "--json",
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(1500));
     // SIGINT, as Ctrl-C sends.
-    let status = Std::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let status = Std::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(status.success());
     let out = child.wait_with_output().unwrap();
-    assert_eq!(out.status.code(), Some(130), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["interrupted"], true);
     let iterations = v["iterations"].as_u64().unwrap();
@@ -181,7 +281,11 @@ fn interrupted_learn_keeps_a_finished_log() {
     let (channels, _) = inspect(&log);
     assert_eq!(channels["/learning/iteration"].3, iterations + 1);
     assert!(channels.contains_key("/trajectory"));
-    assert_eq!(files_in(dir.path()), vec!["long.mcap".to_string()], "no temporary file left");
+    assert_eq!(
+        files_in(dir.path()),
+        vec!["long.mcap".to_string()],
+        "no temporary file left"
+    );
 }
 
 #[test]
@@ -192,23 +296,50 @@ fn rollout_writes_csv() {
     let opt = json_out(&["optimum", "--policy", "spline", "--task", "reach", "--json"]);
     std::fs::write(&theta, opt.to_string()).unwrap();
     motorskill()
-        .args(["rollout", "--policy", "spline", "--task", "reach", "--theta", theta.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "rollout",
+            "--policy",
+            "spline",
+            "--task",
+            "reach",
+            "--theta",
+            theta.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .assert()
         .success();
     let text = std::fs::read_to_string(&out).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some("k,t,q,qd,qdd,reward"));
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
     assert_eq!(rows.len(), 201);
     let total: f64 = rows.iter().map(|r| r[5]).sum();
     let j_star = opt["j_star"].as_f64().unwrap();
-    assert!(((total - j_star) / j_star).abs() < 1e-12, "return of θ* {total} vs J(θ*) {j_star}");
+    assert!(
+        ((total - j_star) / j_star).abs() < 1e-12,
+        "return of θ* {total} vs J(θ*) {j_star}"
+    );
     // Seeded exploration is reproducible.
     let a = dir.path().join("a.csv");
     let b = dir.path().join("b.csv");
     for p in [&a, &b] {
         motorskill()
-            .args(["rollout", "--policy", "dmp", "--task", "via", "--sigma", "2", "--seed", "4", "--out", p.to_str().unwrap()])
+            .args([
+                "rollout",
+                "--policy",
+                "dmp",
+                "--task",
+                "via",
+                "--sigma",
+                "2",
+                "--seed",
+                "4",
+                "--out",
+                p.to_str().unwrap(),
+            ])
             .assert()
             .success();
     }
@@ -226,23 +357,130 @@ fn bad_input_is_one_line_exit_2_and_writes_nothing() {
     std::fs::write(d.join("unknown.toml"), "sigmaa = 1\n").unwrap();
     std::fs::write(d.join("wrongtype.toml"), "sigma = \"big\"\n").unwrap();
     let before = files_in(d);
-    fails_with(&["optimum", "--policy", "dmpp", "--task", "reach"], "unknown policy");
-    fails_with(&["optimum", "--policy", "dmp", "--task", "jump"], "unknown task");
-    fails_with(&["rollout", "--policy", "dmp", "--task", "reach", "--theta", &p("short.json"), "--out", &p("o.csv")], "theta has length 3, expected 10");
-    fails_with(&["rollout", "--policy", "dmp", "--task", "reach", "--theta", &p("nan.json"), "--out", &p("o.csv")], "not a number");
-    fails_with(&["rollout", "--policy", "dmp", "--task", "reach", "--theta", &p("broken.json"), "--out", &p("o.csv")], "not valid JSON");
-    fails_with(&["rollout", "--policy", "dmp", "--task", "reach", "--theta", &p("missing.json"), "--out", &p("o.csv")], "cannot read");
-    fails_with(&["rollout", "--policy", "dmp", "--task", "reach", "--sigma", "0", "--out", &p("o.csv")], "sigma");
-    fails_with(&["rollout", "--policy", "dmp", "--task", "reach", "--sigma=-1", "--out", &p("o.csv")], "sigma");
-    fails_with(&["rollout", "--policy", "dmp", "--task", "reach", "--out", &format!("{}/no/such/dir/o.csv", d.display())], "cannot write");
+    fails_with(
+        &["optimum", "--policy", "dmpp", "--task", "reach"],
+        "unknown policy",
+    );
+    fails_with(
+        &["optimum", "--policy", "dmp", "--task", "jump"],
+        "unknown task",
+    );
+    fails_with(
+        &[
+            "rollout",
+            "--policy",
+            "dmp",
+            "--task",
+            "reach",
+            "--theta",
+            &p("short.json"),
+            "--out",
+            &p("o.csv"),
+        ],
+        "theta has length 3, expected 10",
+    );
+    fails_with(
+        &[
+            "rollout",
+            "--policy",
+            "dmp",
+            "--task",
+            "reach",
+            "--theta",
+            &p("nan.json"),
+            "--out",
+            &p("o.csv"),
+        ],
+        "not a number",
+    );
+    fails_with(
+        &[
+            "rollout",
+            "--policy",
+            "dmp",
+            "--task",
+            "reach",
+            "--theta",
+            &p("broken.json"),
+            "--out",
+            &p("o.csv"),
+        ],
+        "not valid JSON",
+    );
+    fails_with(
+        &[
+            "rollout",
+            "--policy",
+            "dmp",
+            "--task",
+            "reach",
+            "--theta",
+            &p("missing.json"),
+            "--out",
+            &p("o.csv"),
+        ],
+        "cannot read",
+    );
+    fails_with(
+        &[
+            "rollout",
+            "--policy",
+            "dmp",
+            "--task",
+            "reach",
+            "--sigma",
+            "0",
+            "--out",
+            &p("o.csv"),
+        ],
+        "sigma",
+    );
+    fails_with(
+        &[
+            "rollout",
+            "--policy",
+            "dmp",
+            "--task",
+            "reach",
+            "--sigma=-1",
+            "--out",
+            &p("o.csv"),
+        ],
+        "sigma",
+    );
+    fails_with(
+        &[
+            "rollout",
+            "--policy",
+            "dmp",
+            "--task",
+            "reach",
+            "--out",
+            &format!("{}/no/such/dir/o.csv", d.display()),
+        ],
+        "cannot write",
+    );
     fails_with(&["learn", "--rollouts", "0"], "at least 1");
     fails_with(&["learn", "--batch", "5"], "needs at least 11");
     fails_with(&["learn", "--sigma", "nan"], "sigma");
     fails_with(&["learn", "--estimator", "sgd"], "unknown estimator");
-    fails_with(&["learn", "--estimator", "fd", "--step", "kl"], "fixed learning rate");
-    fails_with(&["learn", "--config", &p("unknown.toml")], "unknown field `sigmaa`");
+    fails_with(
+        &["learn", "--estimator", "fd", "--step", "kl"],
+        "fixed learning rate",
+    );
+    fails_with(
+        &["learn", "--config", &p("unknown.toml")],
+        "unknown field `sigmaa`",
+    );
     fails_with(&["learn", "--config", &p("wrongtype.toml")], "invalid type");
-    fails_with(&["learn", "--log", &format!("{}/no/such/dir/x.mcap", d.display())], "cannot create log");
+    fails_with(
+        &[
+            "learn",
+            "--log",
+            &format!("{}/no/such/dir/x.mcap", d.display()),
+        ],
+        "cannot create log",
+    );
     fails_with(&["learn", "--rollouts=-3"], "invalid value");
     assert_eq!(files_in(d), before, "bad input left files behind");
 }

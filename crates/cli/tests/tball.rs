@@ -13,10 +13,21 @@ fn motorskill() -> Command {
 
 fn fails_with(args: &[&str], needle: &str) {
     let out = motorskill().args(args).output().unwrap();
-    assert_eq!(out.status.code(), Some(2), "{args:?} should fail with exit code 2");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{args:?} should fail with exit code 2"
+    );
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains(needle), "{args:?}: stderr {err:?} lacks {needle:?}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: not one line: {err:?}");
+    assert!(
+        err.contains(needle),
+        "{args:?}: stderr {err:?} lacks {needle:?}"
+    );
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: not one line: {err:?}"
+    );
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {
@@ -30,10 +41,23 @@ fn short_tball_run_logs_a_foxglove_scene() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("tball.mcap");
     let out = motorskill()
-        .args(["tball", "--rollouts", "15", "--batch", "15", "--log", log.to_str().unwrap(), "--json"])
+        .args([
+            "tball",
+            "--rollouts",
+            "15",
+            "--batch",
+            "15",
+            "--log",
+            log.to_str().unwrap(),
+            "--json",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for key in ["imitation_distance", "final_distance", "rollouts"] {
         assert!(v[key].is_number(), "summary lacks {key}");
@@ -65,10 +89,16 @@ fn bad_tball_input() {
     let six = write(
         d,
         "six.urdf",
-        &URDF.replace(r#"<joint name="wrist_deviation" type="revolute">"#, r#"<joint name="wrist_deviation" type="fixed">"#),
+        &URDF.replace(
+            r#"<joint name="wrist_deviation" type="revolute">"#,
+            r#"<joint name="wrist_deviation" type="fixed">"#,
+        ),
     );
     let nobat = write(d, "nobat.urdf", &URDF.replace("bat_link", "stick_link"));
-    fails_with(&["tball", "--urdf", &format!("{}/missing.urdf", d.display())], "cannot read URDF");
+    fails_with(
+        &["tball", "--urdf", &format!("{}/missing.urdf", d.display())],
+        "cannot read URDF",
+    );
     fails_with(&["tball", "--urdf", &truncated], "URDF");
     fails_with(&["tball", "--urdf", &six], "revolute");
     fails_with(&["tball", "--urdf", &nobat], "bat");
@@ -78,5 +108,8 @@ fn bad_tball_input() {
     fails_with(&["tball", "--rollouts", "0"], "rollouts");
     fails_with(&["tball", "--batch", "5"], "needs at least 11");
     fails_with(&["tball", "--sigma", "0"], "sigma");
-    fails_with(&["tball", "--log", &format!("{}/no/dir/t.mcap", d.display())], "cannot create log");
+    fails_with(
+        &["tball", "--log", &format!("{}/no/dir/t.mcap", d.display())],
+        "cannot create log",
+    );
 }

@@ -89,7 +89,11 @@ pub(crate) fn all_finite(what: &'static str, values: &[f64]) -> Result<(), Primi
 }
 
 /// Checks a length.
-pub(crate) fn length(what: &'static str, expected: usize, found: usize) -> Result<(), PrimitiveError> {
+pub(crate) fn length(
+    what: &'static str,
+    expected: usize,
+    found: usize,
+) -> Result<(), PrimitiveError> {
     if expected == found {
         Ok(())
     } else {

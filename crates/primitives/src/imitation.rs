@@ -133,7 +133,11 @@ where
 }
 
 /// Fits a DMP's weights to a demonstration (one-shot imitation).
-pub fn fit_dmp(dmp: &Dmp, demo: &Demonstration, method: FitMethod) -> Result<Vec<f64>, PrimitiveError> {
+pub fn fit_dmp(
+    dmp: &Dmp,
+    demo: &Demonstration,
+    method: FitMethod,
+) -> Result<Vec<f64>, PrimitiveError> {
     let tau = dmp.tau();
     let state_of = |q: f64, qd: f64| crate::dmp::DmpState { y: q, z: qd / tau };
     match method {
@@ -153,7 +157,11 @@ pub fn fit_dmp(dmp: &Dmp, demo: &Demonstration, method: FitMethod) -> Result<Vec
                 let sum: f64 = act.iter().sum();
                 for i in 0..n {
                     // b_i = ξ ψ_i / Σψ, so ξ = b_i Σψ / ψ_i (ψ_i > 0 always).
-                    let xi = if act[i] > 0.0 { b[i] * sum / act[i] } else { 0.0 };
+                    let xi = if act[i] > 0.0 {
+                        b[i] * sum / act[i]
+                    } else {
+                        0.0
+                    };
                     num[i] += act[i] * xi * target;
                     den[i] += act[i] * xi * xi;
                 }

@@ -33,14 +33,15 @@ impl NormalEquations {
 
     /// Adds the row `row · x ≈ target` with weight `w`.
     pub(crate) fn add(&mut self, row: &[f64], target: f64, w: f64) {
-        for j in 0..self.n {
-            let rj = w * row[j];
+        for (j, &r) in row.iter().enumerate().take(self.n) {
+            let rj = w * r;
             if rj == 0.0 {
                 continue;
             }
             self.atb[j] += rj * target;
-            for i in 0..self.n {
-                self.ata[j * self.n + i] += rj * row[i];
+            let col = &mut self.ata[j * self.n..(j + 1) * self.n];
+            for (a, &ri) in col.iter_mut().zip(row) {
+                *a += rj * ri;
             }
         }
     }

@@ -69,7 +69,10 @@ impl Rollout {
 }
 
 /// Checks θ against a policy: right length, finite.
-pub fn check_theta<P: LinearPolicy + ?Sized>(policy: &P, theta: &[f64]) -> Result<(), PrimitiveError> {
+pub fn check_theta<P: LinearPolicy + ?Sized>(
+    policy: &P,
+    theta: &[f64],
+) -> Result<(), PrimitiveError> {
     length("theta", policy.num_params(), theta.len())?;
     all_finite("theta", theta)
 }

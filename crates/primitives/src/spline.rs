@@ -157,7 +157,11 @@ fn basis(c: &SplineConfig, t: f64, fixed: &mut [f64; 3], row: &mut [[f64; 3]]) {
     let (s2, s3) = (s * s, s * s * s);
     // Hermite basis and its derivatives with respect to s.
     let h = [
-        [2.0 * s3 - 3.0 * s2 + 1.0, 6.0 * s2 - 6.0 * s, 12.0 * s - 6.0],
+        [
+            2.0 * s3 - 3.0 * s2 + 1.0,
+            6.0 * s2 - 6.0 * s,
+            12.0 * s - 6.0,
+        ],
         [s3 - 2.0 * s2 + s, 3.0 * s2 - 4.0 * s + 1.0, 6.0 * s - 4.0],
         [-2.0 * s3 + 3.0 * s2, -6.0 * s2 + 6.0 * s, -12.0 * s + 6.0],
         [s3 - s2, 3.0 * s2 - 2.0 * s, 6.0 * s - 2.0],

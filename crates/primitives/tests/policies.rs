@@ -13,7 +13,15 @@ use rand_chacha::ChaCha8Rng;
 
 fn noise_free<P: LinearPolicy>(p: &P, theta: &[f64]) -> Rollout {
     let mut out = Rollout::default();
-    rollout(p, theta, None::<(&Exploration, &mut ChaCha8Rng)>, p.num_steps(), |_, _, _, _| 0.0, &mut out).unwrap();
+    rollout(
+        p,
+        theta,
+        None::<(&Exploration, &mut ChaCha8Rng)>,
+        p.num_steps(),
+        |_, _, _, _| 0.0,
+        &mut out,
+    )
+    .unwrap();
     out
 }
 
@@ -28,7 +36,11 @@ fn check_jacobian<P: LinearPolicy>(p: &P, theta: &[f64], state: &P::State, k: us
         tm[i] -= h;
         let fd = (p.mean(k, state, &tp) - p.mean(k, state, &tm)) / (2.0 * h);
         let scale = 1.0 + b[i].abs();
-        assert!((fd - b[i]).abs() < 1e-6 * scale, "k={k} i={i}: fd {fd} vs B {}", b[i]);
+        assert!(
+            (fd - b[i]).abs() < 1e-6 * scale,
+            "k={k} i={i}: fd {fd} vs B {}",
+            b[i]
+        );
     }
 }
 
@@ -50,7 +62,13 @@ proptest! {
 
 /// Log-density of the applied actions `u` as a function of θ, the states being
 /// fixed by `u` (the plant does not depend on θ).
-fn log_density<P: LinearPolicy>(p: &P, ex: &Exploration, theta: &[f64], u: &[f64], upto: usize) -> f64 {
+fn log_density<P: LinearPolicy>(
+    p: &P,
+    ex: &Exploration,
+    theta: &[f64],
+    u: &[f64],
+    upto: usize,
+) -> f64 {
     let mut st = p.initial_state();
     let mut e = Vec::with_capacity(upto);
     for (k, &uk) in u.iter().enumerate().take(upto) {
@@ -64,7 +82,15 @@ fn check_scores<P: LinearPolicy>(p: &P, theta: &[f64], ex: Exploration, seed: u6
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Rollout::default();
     let steps = 60;
-    rollout(p, theta, Some((&ex, &mut rng)), steps, |_, _, _, _| 0.0, &mut out).unwrap();
+    rollout(
+        p,
+        theta,
+        Some((&ex, &mut rng)),
+        steps,
+        |_, _, _, _| 0.0,
+        &mut out,
+    )
+    .unwrap();
     let kdim = theta.len();
     let h = 1e-5;
     // ψ_k = ∇θ log p(u_0..u_k) − ∇θ log p(u_0..u_{k−1}).
@@ -78,11 +104,16 @@ fn check_scores<P: LinearPolicy>(p: &P, theta: &[f64], ex: Exploration, seed: u6
                 let mut tm = theta.to_vec();
                 tp[i] += h;
                 tm[i] -= h;
-                (log_density(p, &ex, &tp, &out.qdd, upto) - log_density(p, &ex, &tm, &out.qdd, upto)) / (2.0 * h)
+                (log_density(p, &ex, &tp, &out.qdd, upto)
+                    - log_density(p, &ex, &tm, &out.qdd, upto))
+                    / (2.0 * h)
             };
             let fd = grad(k + 1) - grad(k);
             let psi = out.score(k)[i];
-            assert!((fd - psi).abs() < 1e-4 * (1.0 + psi.abs()), "k={k} i={i}: fd {fd} vs ψ {psi}");
+            assert!(
+                (fd - psi).abs() < 1e-4 * (1.0 + psi.abs()),
+                "k={k} i={i}: fd {fd} vs ψ {psi}"
+            );
         }
     }
 }
@@ -108,7 +139,11 @@ fn spline_scores_match_log_density_white_and_ar1() {
 fn zero_weight_dmp_converges_to_goal() {
     for goal in [1.0, -0.7, 3.0] {
         // Run 10 s: the goal is an attractor.
-        let dmp = DmpConfig::default().goal(goal).steps(1001, 100).build().unwrap();
+        let dmp = DmpConfig::default()
+            .goal(goal)
+            .steps(1001, 100)
+            .build()
+            .unwrap();
         let out = noise_free(&dmp, &[0.0; 10]);
         let (q, qd) = (*out.q.last().unwrap(), *out.qd.last().unwrap());
         assert!((q - goal).abs() < 1e-9 * goal.abs(), "goal {goal}: q = {q}");
@@ -122,7 +157,9 @@ fn zero_weight_dmp_converges_to_goal() {
 
 #[test]
 fn goal_scaling_scales_the_movement() {
-    let theta: Vec<f64> = (0..10).map(|i| ((i * 7) % 5) as f64 * 10.0 - 20.0).collect();
+    let theta: Vec<f64> = (0..10)
+        .map(|i| ((i * 7) % 5) as f64 * 10.0 - 20.0)
+        .collect();
     let a = noise_free(&DmpConfig::default().build().unwrap(), &theta);
     let b = noise_free(&DmpConfig::default().goal(2.5).build().unwrap(), &theta);
     for k in 0..a.len() {
@@ -130,7 +167,10 @@ fn goal_scaling_scales_the_movement() {
         assert!((b.qd[k] - 2.5 * a.qd[k]).abs() < 1e-11 * (1.0 + b.qd[k].abs()));
     }
     // Shifting the start shifts and scales: y − y0 ∝ g − y0.
-    let c = noise_free(&DmpConfig::default().start(0.5).goal(3.0).build().unwrap(), &theta);
+    let c = noise_free(
+        &DmpConfig::default().start(0.5).goal(3.0).build().unwrap(),
+        &theta,
+    );
     for k in 0..a.len() {
         assert!(((c.q[k] - 0.5) - 2.5 * a.q[k]).abs() < 1e-11);
     }
@@ -166,8 +206,14 @@ fn spline_boundary_conditions_and_c1_continuity() {
         let tj = j as f64 * cfg.duration / cfg.segments as f64;
         let left = sp.desired(tj - eps, &theta);
         let right = sp.desired(tj + eps, &theta);
-        assert!((left[0] - right[0]).abs() < 1e-7, "position jump at node {j}");
-        assert!((left[1] - right[1]).abs() < 1e-6, "velocity jump at node {j}");
+        assert!(
+            (left[0] - right[0]).abs() < 1e-7,
+            "position jump at node {j}"
+        );
+        assert!(
+            (left[1] - right[1]).abs() < 1e-6,
+            "velocity jump at node {j}"
+        );
         // Node values are the parameters.
         let at = sp.desired(tj, &theta);
         assert!((at[0] - theta[2 * (j - 1)]).abs() < 1e-12);
@@ -189,17 +235,37 @@ fn dmp_imitation_recovers_a_representable_movement() {
     let dmp = DmpConfig::default().build().unwrap();
     let truth: Vec<f64> = (0..10).map(|i| 40.0 * ((i as f64) * 0.9).sin()).collect();
     let demo_run = noise_free(&dmp, &truth);
-    let demo = Demonstration::new(0.01, demo_run.q.clone(), demo_run.qd.clone(), demo_run.qdd.clone()).unwrap();
+    let demo = Demonstration::new(
+        0.01,
+        demo_run.q.clone(),
+        demo_run.qd.clone(),
+        demo_run.qdd.clone(),
+    )
+    .unwrap();
     let fit = fit_dmp(&dmp, &demo, FitMethod::default()).unwrap();
-    let err = fit.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let err = fit
+        .iter()
+        .zip(&truth)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(err < 1e-5 * 40.0, "max weight error {err}");
     let replay = noise_free(&dmp, &fit);
-    let qerr = replay.q.iter().zip(&demo_run.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let qerr = replay
+        .q
+        .iter()
+        .zip(&demo_run.q)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(qerr < 1e-6, "max position error {qerr}");
     // LWR is approximate but close.
     let lwr = fit_dmp(&dmp, &demo, FitMethod::Lwr).unwrap();
     let replay = noise_free(&dmp, &lwr);
-    let qerr = replay.q.iter().zip(&demo_run.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let qerr = replay
+        .q
+        .iter()
+        .zip(&demo_run.q)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(qerr < 0.1, "LWR position error {qerr}");
 }
 
@@ -224,15 +290,37 @@ fn spline_imitation_recovers_nodes() {
 
 #[test]
 fn multi_dmp_shares_phase_and_noise() {
-    let m = MultiDmp::new(&DmpConfig::default(), &[(0.0, 1.0), (0.5, 0.5), (1.0, -1.0)]).unwrap();
+    let m = MultiDmp::new(
+        &DmpConfig::default(),
+        &[(0.0, 1.0), (0.5, 0.5), (1.0, -1.0)],
+    )
+    .unwrap();
     assert_eq!(m.num_params(), 30);
     let theta = vec![1.0; 30];
-    let ex = vec![Exploration::white(1.0).unwrap(), Exploration::white(2.0).unwrap(), Exploration::white(0.5).unwrap()];
+    let ex = [
+        Exploration::white(1.0).unwrap(),
+        Exploration::white(2.0).unwrap(),
+        Exploration::white(0.5).unwrap(),
+    ];
     let mut out = MultiRollout::default();
     let mut rng = ChaCha8Rng::seed_from_u64(9);
-    rollout_multi(m.dofs(), &theta, Some((&ex[..], NoiseSharing::Shared, &mut rng)), 201, &mut out).unwrap();
+    rollout_multi(
+        m.dofs(),
+        &theta,
+        Some((&ex[..], NoiseSharing::Shared, &mut rng)),
+        201,
+        &mut out,
+    )
+    .unwrap();
     let mut clean = MultiRollout::default();
-    rollout_multi(m.dofs(), &theta, None::<(&[Exploration], NoiseSharing, &mut ChaCha8Rng)>, 201, &mut clean).unwrap();
+    rollout_multi(
+        m.dofs(),
+        &theta,
+        None::<(&[Exploration], NoiseSharing, &mut ChaCha8Rng)>,
+        201,
+        &mut clean,
+    )
+    .unwrap();
     // A joint starting at its goal stays put without forcing, and moves with it.
     assert!(clean.q.chunks(3).any(|s| (s[1] - 0.5).abs() > 1e-6));
     // The shared draw: exploration of DOF j is σ_j η_k for the same η_k. Noise
@@ -242,30 +330,66 @@ fn multi_dmp_shares_phase_and_noise() {
         .map(|k| {
             let j = 0;
             let d = m.dof(j);
-            let st = DmpState { y: out.q[k * 3 + j], z: out.qd[k * 3 + j] / d.tau() };
+            let st = DmpState {
+                y: out.q[k * 3 + j],
+                z: out.qd[k * 3 + j] / d.tau(),
+            };
             (out.qdd[k * 3 + j] - d.mean(k, &st, &theta[0..10])) / 1.0
         })
         .collect();
-    for k in 0..201 {
+    for (k, &eta_k) in eta.iter().enumerate() {
         let d = m.dof(1);
-        let st = DmpState { y: out.q[k * 3 + 1], z: out.qd[k * 3 + 1] / d.tau() };
+        let st = DmpState {
+            y: out.q[k * 3 + 1],
+            z: out.qd[k * 3 + 1] / d.tau(),
+        };
         let e1 = out.qdd[k * 3 + 1] - d.mean(k, &st, &theta[10..20]);
-        assert!((e1 - 2.0 * eta[k]).abs() < 1e-9);
+        assert!((e1 - 2.0 * eta_k).abs() < 1e-9);
     }
 }
 
 #[test]
 fn bad_parameters_are_typed_errors() {
-    assert!(matches!(DmpConfig::default().tau(-1.0).build(), Err(PrimitiveError::InvalidParameter { name: "tau", .. })));
-    assert!(matches!(DmpConfig::default().tau(f64::NAN).build(), Err(PrimitiveError::InvalidParameter { .. })));
-    assert!(matches!(Exploration::white(0.0), Err(PrimitiveError::InvalidParameter { name: "sigma", .. })));
+    assert!(matches!(
+        DmpConfig::default().tau(-1.0).build(),
+        Err(PrimitiveError::InvalidParameter { name: "tau", .. })
+    ));
+    assert!(matches!(
+        DmpConfig::default().tau(f64::NAN).build(),
+        Err(PrimitiveError::InvalidParameter { .. })
+    ));
+    assert!(matches!(
+        Exploration::white(0.0),
+        Err(PrimitiveError::InvalidParameter { name: "sigma", .. })
+    ));
     assert!(Exploration::ar1(1.0, 1.0).is_err());
     let dmp = DmpConfig::default().build().unwrap();
     let mut out = Rollout::default();
-    let r = rollout(&dmp, &[0.0; 9], None::<(&Exploration, &mut ChaCha8Rng)>, 201, |_, _, _, _| 0.0, &mut out);
-    assert!(matches!(r, Err(PrimitiveError::SizeMismatch { expected: 10, found: 9, .. })));
+    let r = rollout(
+        &dmp,
+        &[0.0; 9],
+        None::<(&Exploration, &mut ChaCha8Rng)>,
+        201,
+        |_, _, _, _| 0.0,
+        &mut out,
+    );
+    assert!(matches!(
+        r,
+        Err(PrimitiveError::SizeMismatch {
+            expected: 10,
+            found: 9,
+            ..
+        })
+    ));
     let mut th = vec![0.0; 10];
     th[3] = f64::NAN;
-    let r = rollout(&dmp, &th, None::<(&Exploration, &mut ChaCha8Rng)>, 201, |_, _, _, _| 0.0, &mut out);
+    let r = rollout(
+        &dmp,
+        &th,
+        None::<(&Exploration, &mut ChaCha8Rng)>,
+        201,
+        |_, _, _, _| 0.0,
+        &mut out,
+    );
     assert!(matches!(r, Err(PrimitiveError::NonFinite { index: 3, .. })));
 }

@@ -26,6 +26,9 @@ use thiserror::Error;
 
 use crate::benchmark::{Benchmark, Optimum, TaskError};
 
+/// Named extra measurements of a noise-free evaluation (e.g. `("distance", 5.2)`).
+pub type Extras = Vec<(&'static str, f64)>;
+
 /// One exploratory rollout as the learning loop sees it.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Sample {
@@ -60,10 +63,7 @@ pub trait Task: Sync {
     fn evaluate(&self, theta: &[f64]) -> Result<(f64, u64), TaskError>;
     /// Noise-free return, simulation steps and named extra measurements (e.g.
     /// the T-ball distance) of θ. Defaults to [`Task::evaluate`] with none.
-    fn evaluate_with_extras(
-        &self,
-        theta: &[f64],
-    ) -> Result<(f64, u64, Vec<(&'static str, f64)>), TaskError> {
+    fn evaluate_with_extras(&self, theta: &[f64]) -> Result<(f64, u64, Extras), TaskError> {
         let (j, steps) = self.evaluate(theta)?;
         Ok((j, steps, Vec::new()))
     }
@@ -249,13 +249,13 @@ impl LearnConfig {
                 });
             }
         }
-        if let Err(e) = self.step.step_direction(&[0.0], None) {
-            if !matches!(e, EstimatorError::MissingFisher) {
-                return Err(LearnError::InvalidOption {
-                    name: "step",
-                    reason: e.to_string(),
-                });
-            }
+        if let Err(e) = self.step.step_direction(&[0.0], None)
+            && !matches!(e, EstimatorError::MissingFisher)
+        {
+            return Err(LearnError::InvalidOption {
+                name: "step",
+                reason: e.to_string(),
+            });
         }
         self.regularization
             .validate()

@@ -202,7 +202,7 @@ impl Task for TballTask {
         exploration: &Exploration,
         rng: &mut ChaCha8Rng,
     ) -> Result<Sample, TaskError> {
-        let ex = vec![*exploration; NUM_JOINTS];
+        let ex = [*exploration; NUM_JOINTS];
         let mut out = MultiRollout::default();
         rollout_multi(
             self.dmps.dofs(),
@@ -242,7 +242,7 @@ impl Task for TballTask {
     fn evaluate_with_extras(
         &self,
         theta: &[f64],
-    ) -> Result<(f64, u64, Vec<(&'static str, f64)>), TaskError> {
+    ) -> Result<(f64, u64, crate::learn::Extras), TaskError> {
         let s = self.swing(theta, false)?;
         let extras = vec![
             ("distance", s.episode.distance),
