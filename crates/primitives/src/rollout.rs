@@ -61,9 +61,12 @@ impl Rollout {
             v.clear();
             v.reserve(steps);
         }
-        self.scores.clear();
+        // Every score entry is overwritten by the rollout: keep the buffer
+        // as it is when its size fits (no memset per rollout).
         if with_scores {
             self.scores.resize(steps * k, 0.0);
+        } else {
+            self.scores.clear();
         }
     }
 }
