@@ -58,6 +58,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Ok(w) = std::env::var("TBALL_OMEGA") {
         config.gains.omega = [w.parse()?; 7];
     }
+    if let Ok(dt) = std::env::var("TBALL_DT") {
+        config.physics_dt = dt.parse()?;
+    }
+    if std::env::var("TBALL_NO_CCD").is_ok() {
+        config.ball_ccd = false;
+    }
     if let Ok(f) = std::env::var("TBALL_FF") {
         config.gains.feedforward = f.parse()?;
     }
@@ -82,6 +88,37 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let demo = demonstration_swing(&sim);
     report("demo (tracked)", &sim, &demo);
+    if let Ok(n) = std::env::var("TBALL_TIME") {
+        // CPU time (not wall time) of n episodes, read from /proc/self/stat (Linux).
+        let n: usize = n.parse()?;
+        let cpu = || -> f64 {
+            let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+            let f: Vec<&str> = stat
+                .rsplit(')')
+                .next()
+                .unwrap_or("")
+                .split_whitespace()
+                .collect();
+            let ticks = |i: usize| {
+                f.get(i)
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .unwrap_or(f64::NAN)
+            };
+            (ticks(11) + ticks(12)) / 100.0
+        };
+        let (c0, w0) = (cpu(), std::time::Instant::now());
+        let mut steps = 0;
+        for _ in 0..n {
+            steps += sim.episode(&demo, false)?.physics_steps;
+        }
+        let (c, w) = (cpu() - c0, w0.elapsed().as_secs_f64());
+        println!(
+            "{n} episodes: cpu {:.2} ms/episode, wall {:.2} ms/episode, {:.0} physics steps/s (cpu)",
+            1e3 * c / n as f64,
+            1e3 * w / n as f64,
+            steps as f64 / c
+        );
+    }
     // The same swing with perfect-ish tracking (high gains, full feedforward).
     let mut stiff = config.clone();
     stiff.gains.omega = [80.0; 7];

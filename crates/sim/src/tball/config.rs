@@ -106,6 +106,8 @@ pub struct TballConfig {
     pub initial_configuration: Option<[f64; NUM_JOINTS]>,
     /// Velocity solver iterations of rapier. Default 4.
     pub solver_iterations: usize,
+    /// Continuous collision detection on the ball. Default true.
+    pub ball_ccd: bool,
 }
 
 impl Default for TballConfig {
@@ -127,6 +129,7 @@ impl Default for TballConfig {
             sweet_spot_from_tip: 0.15,
             initial_configuration: None,
             solver_iterations: 4,
+            ball_ccd: true,
         }
     }
 }

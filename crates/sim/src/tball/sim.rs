@@ -345,7 +345,7 @@ impl TballSim {
         let ball_body = bodies.insert(
             RigidBodyBuilder::dynamic()
                 .translation(Vector::new(tx as Real, ty as Real, tz as Real))
-                .ccd_enabled(true)
+                .ccd_enabled(config.ball_ccd)
                 .can_sleep(false),
         );
         let ball_col = ColliderBuilder::ball(b.radius as Real)
