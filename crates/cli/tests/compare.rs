@@ -1,0 +1,191 @@
+//! `motorskill compare` end to end on a small comparison.
+
+use std::path::Path;
+
+use assert_cmd::Command;
+
+fn motorskill() -> Command {
+    Command::cargo_bin("motorskill").unwrap()
+}
+
+/// A small, fast comparison: one panel, two seeds, a short budget.
+const SMALL: &[&str] = &[
+    "compare",
+    "--seeds",
+    "2",
+    "--rollouts",
+    "300",
+    "--tune-seeds",
+    "1",
+    "--tune-rollouts",
+    "200",
+    "--policies",
+    "dmp",
+    "--tasks",
+    "reach",
+];
+
+fn run_small(out: &Path, extra: &[&str]) -> std::process::Output {
+    let out = motorskill()
+        .args(SMALL)
+        .args(["--out", out.to_str().unwrap()])
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn fails_with(args: &[&str], needle: &str) {
+    let out = motorskill().args(args).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("error: "), "stderr: {err}");
+    assert!(err.contains(needle), "stderr {err:?} lacks {needle:?}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+}
+
+#[test]
+fn small_compare_writes_every_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("new/out");
+    let out = run_small(&out_dir, &[]);
+    let mut names: Vec<String> = std::fs::read_dir(&out_dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "compare.mcap",
+            "fig2_reach_dmp.png",
+            "fig2_reach_dmp.svg",
+            "fig4_learning_curves.png",
+            "fig4_learning_curves.svg",
+            "results.csv",
+            "results.md",
+            "tuning.rs",
+        ]
+    );
+
+    let csv = std::fs::read_to_string(out_dir.join("results.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "policy,task,estimator,step_rule,step_size,rollouts_to_gap_1e-2,rollouts_to_gap_1e-3,\
+         final_gap_median,final_gap_q25,final_gap_q75,diverged,seeds"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let estimators: Vec<&str> = rows.iter().map(|r| r[2]).collect();
+    assert_eq!(estimators, ["fd", "reinforce", "gpomdp", "enac", "enac-tv"]);
+    for r in &rows {
+        assert_eq!(r.len(), 12);
+        assert_eq!((r[0], r[1], r[11]), ("dmp", "reach", "2"));
+        let rule = if r[2].starts_with("enac") {
+            "epsilon"
+        } else {
+            "alpha"
+        };
+        assert_eq!(r[3], rule);
+        let step: f64 = r[4].parse().unwrap();
+        assert!(step > 0.0);
+        let (q25, med, q75): (f64, f64, f64) = (
+            r[8].parse().unwrap(),
+            r[7].parse().unwrap(),
+            r[9].parse().unwrap(),
+        );
+        assert!(q25 <= med && med <= q75, "{r:?}");
+        let diverged: usize = r[10].parse().unwrap();
+        assert!(diverged <= 2);
+        if diverged == 0 {
+            // 300 rollouts with a tuned step improve on θ0.
+            assert!(med < 1.0, "{r:?}");
+        }
+    }
+
+    // The markdown table is printed and written.
+    let md = std::fs::read_to_string(out_dir.join("results.md")).unwrap();
+    assert_eq!(String::from_utf8_lossy(&out.stdout), md);
+    assert!(md.contains("| dmp | reach | enac | ε = "));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("rollouts/s"), "{stderr}");
+
+    // tuning.rs has one row per configuration, with the CSV's step sizes.
+    let tuning = std::fs::read_to_string(out_dir.join("tuning.rs")).unwrap();
+    assert!(tuning.contains("pub const TUNED: &[(&str, &str, &str, f64)] = &["));
+    for r in &rows {
+        let row = format!("(\"dmp\", \"reach\", \"{}\", {}),", r[2], r[4]);
+        assert!(tuning.contains(&row), "{row} not in {tuning}");
+    }
+    // No staging directory or temporary file is left.
+    assert!(!names.iter().any(|n| n.starts_with('.')));
+}
+
+#[test]
+fn results_do_not_depend_on_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a");
+    let b = dir.path().join("b");
+    let base = ["--estimators", "gpomdp,enac"];
+    run_small(&a, &[&base[..], &["--threads", "1"]].concat());
+    run_small(&b, &[&base[..], &["--threads", "2"]].concat());
+    for f in ["results.csv", "tuning.rs"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+}
+
+#[test]
+fn bad_input_is_a_one_line_error_without_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    fails_with(&["compare", "--seeds", "0", "--out", o], "--seeds");
+    fails_with(&["compare", "--rollouts", "0", "--out", o], "--rollouts");
+    fails_with(
+        &["compare", "--rollouts", "5", "--batch", "20", "--out", o],
+        "budget",
+    );
+    fails_with(&["compare", "--sigma=-1", "--out", o], "");
+    // Usage errors come from clap (exit code 2, with a usage hint).
+    let bad = motorskill()
+        .args(["compare", "--estimators", "sgd", "--out", o])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("sgd"));
+    assert!(!out.exists(), "no output directory for bad arguments");
+
+    // An output path that is a file cannot be a directory.
+    let file = dir.path().join("file");
+    std::fs::write(&file, b"x").unwrap();
+    let mut args = SMALL.to_vec();
+    args.extend(["--out", file.to_str().unwrap()]);
+    fails_with(&args, "output directory");
+    assert_eq!(std::fs::read(&file).unwrap(), b"x");
+
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let ro = dir.path().join("ro");
+        std::fs::create_dir(&ro).unwrap();
+        std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
+        // Root ignores directory permissions; only check when they apply.
+        if std::fs::write(ro.join("probe"), b"x").is_err() {
+            let mut args = SMALL.to_vec();
+            let target = ro.join("out");
+            args.extend(["--out", target.to_str().unwrap()]);
+            fails_with(&args, "output directory");
+            assert_eq!(std::fs::read_dir(&ro).unwrap().count(), 0);
+        }
+        std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+}

@@ -1,0 +1,183 @@
+//! `motorskill plot` on logs written by `compare` and on hand-written logs.
+
+use std::path::Path;
+
+use assert_cmd::Command;
+use motorskill_cli::mcaplog::{IterationRecord, RunLog, TrajectoryRecord};
+
+fn motorskill() -> Command {
+    Command::cargo_bin("motorskill").unwrap()
+}
+
+fn fails_with(args: &[&str], needle: &str) {
+    let out = motorskill().args(args).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("error: "), "stderr: {err}");
+    assert!(err.contains(needle), "stderr {err:?} lacks {needle:?}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+}
+
+fn files(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn plot_reproduces_the_compare_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let cmp = dir.path().join("cmp");
+    let status = motorskill()
+        .args([
+            "compare",
+            "--seeds",
+            "2",
+            "--rollouts",
+            "200",
+            "--tune-seeds",
+            "0",
+            "--tasks",
+            "via",
+            "--estimators",
+            "fd,enac",
+            "--out",
+        ])
+        .arg(&cmp)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let replot = dir.path().join("replot");
+    let out = motorskill()
+        .arg("plot")
+        .arg(cmp.join("compare.mcap"))
+        .arg("--out")
+        .arg(&replot)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let names = files(&replot);
+    assert_eq!(
+        names,
+        [
+            "fig3_via_dmp.png",
+            "fig3_via_dmp.svg",
+            "fig3_via_spline.png",
+            "fig3_via_spline.svg",
+            "fig4_learning_curves.png",
+            "fig4_learning_curves.svg",
+        ]
+    );
+    // Drawn from the same log, the SVGs are the same files.
+    for n in names.iter().filter(|n| n.ends_with(".svg")) {
+        assert_eq!(
+            std::fs::read(cmp.join(n)).unwrap(),
+            std::fs::read(replot.join(n)).unwrap(),
+            "{n}"
+        );
+    }
+    let fig3 = std::fs::read_to_string(replot.join("fig3_via_dmp.svg")).unwrap();
+    for label in [
+        "initial θ0",
+        "analytic optimum",
+        "exact θ*",
+        "best learned (enac",
+        "finite differences",
+    ] {
+        assert!(fig3.contains(label), "fig3 lacks {label}");
+    }
+}
+
+#[test]
+fn plot_draws_a_learn_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("learn.mcap");
+    let config = serde_json::json!({"policy": "dmp", "task": "reach", "estimator": "enac"});
+    let mut log = RunLog::create(&path, &config, "test").unwrap();
+    for m in 0..10u64 {
+        log.log_iteration(&IterationRecord {
+            iteration: m,
+            rollouts: 20 * m,
+            steps: 0,
+            noise_free_return: -1.0,
+            gap: 0.5f64.powi(m as i32),
+            gradient_norm: 1.0,
+            step_size: 1.0,
+            theta: vec![0.0; 10],
+            extras: Default::default(),
+        })
+        .unwrap();
+    }
+    let t: Vec<f64> = (0..201).map(|k| k as f64 * 0.01).collect();
+    log.log_trajectory(&TrajectoryRecord {
+        q: t.iter().map(|t| t.min(1.0)).collect(),
+        qd: vec![0.0; 201],
+        qdd: vec![0.0; 201],
+        t,
+    })
+    .unwrap();
+    log.finish().unwrap();
+    let out = dir.path().join("figs");
+    let o = motorskill()
+        .arg("plot")
+        .arg(&path)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        files(&out),
+        [
+            "learn_curve.png",
+            "learn_curve.svg",
+            "learn_movement.png",
+            "learn_movement.svg"
+        ]
+    );
+    let svg = std::fs::read_to_string(out.join("learn_movement.svg")).unwrap();
+    assert!(svg.contains("analytic optimum") && svg.contains("learned (enac)"));
+}
+
+#[test]
+fn missing_or_malformed_logs_fail_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("missing.mcap");
+    fails_with(&["plot", missing.to_str().unwrap()], "missing.mcap");
+    let bad = dir.path().join("bad.mcap");
+    std::fs::write(&bad, b"this is not an mcap file").unwrap();
+    fails_with(
+        &[
+            "plot",
+            bad.to_str().unwrap(),
+            "--out",
+            dir.path().to_str().unwrap(),
+        ],
+        "bad.mcap",
+    );
+    let empty = dir.path().join("empty.mcap");
+    RunLog::create(&empty, &serde_json::json!({}), "t")
+        .unwrap()
+        .finish()
+        .unwrap();
+    fails_with(
+        &[
+            "plot",
+            empty.to_str().unwrap(),
+            "--out",
+            dir.path().to_str().unwrap(),
+        ],
+        "no learning run",
+    );
+}
