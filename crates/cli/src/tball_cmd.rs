@@ -42,9 +42,17 @@ pub struct TballArgs {
     /// KL bound ε of each natural-gradient step (Eq. 35).
     #[arg(long, default_value_t = 0.5)]
     pub step_size: f64,
-    /// Seed of every random stream.
+    /// Seed of every random stream (the first seed with --seeds).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Learn from this many seeds (seed, seed+1, ...) and report the median
+    /// distance curve.
+    #[arg(long, default_value_t = 1)]
+    pub seeds: usize,
+    /// Write the distance-against-rollouts curve (median and range over the
+    /// seeds) as tball_curve.{svg,png,csv} into DIR.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     /// Worker threads, 0 = all cores (results do not depend on it).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -102,10 +110,20 @@ pub fn build_sim(args: &TballArgs) -> Result<TballSim> {
     Ok(sim)
 }
 
+/// The outcome of one seed.
+struct SeedRun {
+    summary: serde_json::Value,
+    curve: Vec<(u64, f64)>,
+    interrupted: bool,
+}
+
 /// Runs `motorskill tball`.
 pub fn run(args: &TballArgs) -> Result<()> {
     if args.rollouts == 0 {
         bail!("invalid --rollouts 0: at least one rollout is needed");
+    }
+    if args.seeds == 0 {
+        bail!("invalid --seeds 0: at least one seed is needed");
     }
     if !(args.step_size.is_finite() && args.step_size > 0.0) {
         bail!(
@@ -114,9 +132,14 @@ pub fn run(args: &TballArgs) -> Result<()> {
         );
     }
     let exploration = Exploration::white(args.sigma).context("invalid --sigma")?;
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+        crate::output::check_writable(&dir.join("tball_curve.csv"))?;
+    }
     let sim = build_sim(args)?;
     let task = TballTask::new(sim)?;
-    let config = LearnConfig {
+    let base = LearnConfig {
         estimator: EstimatorKind::Enac,
         rollouts_per_update: args.batch,
         budget: args.rollouts,
@@ -129,12 +152,12 @@ pub fn run(args: &TballArgs) -> Result<()> {
         fd_delta: 1.0,
         regularization: Regularization::None,
     };
-    config.validate(&task)?;
+    base.validate(&task)?;
     let settings = serde_json::json!({
         "command": "tball",
         "settings": {
             "rollouts": args.rollouts, "batch": args.batch, "sigma": args.sigma,
-            "step": "kl", "step_size": args.step_size, "seed": args.seed,
+            "step": "kl", "step_size": args.step_size, "seed": args.seed, "seeds": args.seeds,
             "estimator": "enac (block-diagonal Fisher, one block per DOF)",
             "urdf": args.urdf.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "bundled robots/arm7.urdf".into()),
             "physics_dt": task.sim().config().physics_dt,
@@ -149,17 +172,97 @@ pub fn run(args: &TballArgs) -> Result<()> {
     let start = Instant::now();
     let imitation = task.swing(task.imitation_theta(), false)?;
     let interrupt = interrupt_flag();
-    let mut progress = ProgressObserver::new(args.rollouts as u64, "tball eNAC");
-    let mut stop = InterruptObserver(Arc::clone(&interrupt));
+    let mut runs = Vec::new();
+    for i in 0..args.seeds {
+        let seed = args.seed + i as u64;
+        let config = LearnConfig {
+            seed,
+            ..base.clone()
+        };
+        let run_name = if args.seeds == 1 {
+            String::new()
+        } else {
+            format!("seed{seed}")
+        };
+        let r = run_seed(&task, &config, args, &run_name, log.as_mut(), &interrupt)?;
+        let stop = r.interrupted;
+        runs.push(r);
+        if stop {
+            break;
+        }
+    }
+    if let Some(l) = log {
+        l.finish()?;
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    let (xs, med, lo, hi) = median_curve(&runs);
+    if let Some(dir) = &args.out {
+        write_curve(dir, &xs, &med, &lo, &hi, runs.len())?;
+    }
+    let interrupted = runs.iter().any(|r| r.interrupted);
+    let mut summary = if runs.len() == 1 {
+        runs[0].summary.clone()
+    } else {
+        serde_json::json!({
+            "seeds": runs.iter().map(|r| r.summary.clone()).collect::<Vec<_>>(),
+            "median_curve": xs.iter().zip(&med).map(|(x, y)| serde_json::json!([x, y])).collect::<Vec<_>>(),
+            "final_distance": med.last().copied().unwrap_or(f64::NAN),
+            "rollouts": runs[0].summary["rollouts"].clone(),
+        })
+    };
+    summary["imitation_distance"] = serde_json::json!(imitation.episode.distance);
+    summary["imitation_hit"] = serde_json::json!(imitation.episode.hit);
+    summary["elapsed_s"] = serde_json::json!(elapsed);
+    if args.json {
+        println!("{summary}");
+    } else {
+        println!(
+            "imitation: {:.2} m ({}); after {} rollouts of eNAC: {:.2} m{} ({elapsed:.1} s)",
+            imitation.episode.distance,
+            if imitation.episode.hit {
+                "hit"
+            } else {
+                "missed"
+            },
+            summary["rollouts"],
+            summary["final_distance"].as_f64().unwrap_or(f64::NAN),
+            if runs.len() > 1 {
+                format!(" (median of {} seeds)", runs.len())
+            } else {
+                String::new()
+            },
+        );
+    }
+    if interrupted && interrupt.load(Ordering::SeqCst) {
+        eprintln!("interrupted: kept what was learned; log finished");
+        std::process::exit(130);
+    }
+    Ok(())
+}
+
+/// One learning run (one seed): eNAC from the imitation, best swing logged.
+fn run_seed(
+    task: &TballTask,
+    config: &LearnConfig,
+    args: &TballArgs,
+    run_name: &str,
+    mut log: Option<&mut RunLog>,
+    interrupt: &Arc<std::sync::atomic::AtomicBool>,
+) -> Result<SeedRun> {
+    let label = format!("tball seed {}", config.seed);
+    let mut progress = ProgressObserver::new(args.rollouts as u64, &label);
+    let mut stop = InterruptObserver(Arc::clone(interrupt));
     let mut best = BestSwing {
         theta: Vec::new(),
         distance: f64::NEG_INFINITY,
         curve: Vec::new(),
     };
+    let quiet = args.json;
     let mut echo = |info: &IterationInfo<'_>| {
-        if !args.json {
+        if !quiet {
             eprintln!(
-                "rollouts {:4}  distance {:6.2} m  return {:10.2}",
+                "seed {:3}  rollouts {:4}  distance {:6.2} m  return {:10.2}",
+                config.seed,
                 info.rollouts,
                 extra(info, "distance"),
                 info.noise_free_return
@@ -168,8 +271,8 @@ pub fn run(args: &TballArgs) -> Result<()> {
         ControlFlow::Continue(())
     };
     let (result, log_error) = {
-        let mut log_obs = log.as_mut().map(|l| {
-            LogObserver::new(l, "").with_extras(|info| {
+        let mut log_obs = log.as_deref_mut().map(|l| {
+            LogObserver::new(l, run_name).with_extras(|info| {
                 info.extras
                     .iter()
                     .map(|(n, v)| (n.to_string(), *v))
@@ -181,7 +284,7 @@ pub fn run(args: &TballArgs) -> Result<()> {
         if let Some(o) = log_obs.as_mut() {
             observers.push(o);
         }
-        let r = learn(&task, &config, &mut observers);
+        let r = learn(task, config, &mut observers);
         (r, log_obs.and_then(|o| o.error))
     };
     progress.finish();
@@ -190,17 +293,17 @@ pub fn run(args: &TballArgs) -> Result<()> {
     }
     let result = result?;
     let final_swing = task.swing(&result.theta, false)?;
-    if let Some(mut l) = log {
+    // The 3-D scene of the best swing, once (first seed) per log.
+    if let Some(l) = log
+        && (run_name.is_empty() || run_name == format!("seed{}", args.seed))
+    {
         let best_swing = task.swing(&best.theta, true)?;
         if let Some(rec) = &best_swing.episode.recording {
-            write_scene(&mut l, rec)?;
+            write_scene(l, rec)?;
         }
-        l.finish()?;
     }
-    let elapsed = start.elapsed().as_secs_f64();
     let summary = serde_json::json!({
-        "imitation_distance": imitation.episode.distance,
-        "imitation_hit": imitation.episode.hit,
+        "seed": config.seed,
         "final_distance": final_swing.episode.distance,
         "final_hit": final_swing.episode.hit,
         "best_distance": best.distance,
@@ -210,37 +313,67 @@ pub fn run(args: &TballArgs) -> Result<()> {
         "steps": result.steps,
         "tracking_rms": final_swing.episode.tracking_rms,
         "interrupted": result.stopped,
-        "elapsed_s": elapsed,
         "distance_curve": best.curve.iter().map(|(r, d)| serde_json::json!([r, d])).collect::<Vec<_>>(),
         "theta": result.theta,
     });
-    if args.json {
-        println!("{summary}");
-    } else {
-        println!(
-            "imitation: {:.2} m ({}); after {} rollouts of eNAC: {:.2} m ({}); {elapsed:.1} s",
-            imitation.episode.distance,
-            if imitation.episode.hit {
-                "hit"
-            } else {
-                "missed"
-            },
-            result.rollouts,
-            final_swing.episode.distance,
-            if final_swing.episode.hit {
-                "hit"
-            } else {
-                "missed"
-            },
-        );
+    Ok(SeedRun {
+        summary,
+        curve: best.curve,
+        interrupted: result.stopped,
+    })
+}
+
+/// Median, min and max of the noise-free distance over seeds at each rollout count.
+fn median_curve(runs: &[SeedRun]) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    let n = runs.iter().map(|r| r.curve.len()).min().unwrap_or(0);
+    let (mut xs, mut med, mut lo, mut hi) = (vec![], vec![], vec![], vec![]);
+    for i in 0..n {
+        let mut v: Vec<f64> = runs.iter().map(|r| r.curve[i].1).collect();
+        v.sort_by(f64::total_cmp);
+        let m = if v.len() % 2 == 1 {
+            v[v.len() / 2]
+        } else {
+            0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
+        };
+        xs.push(runs[0].curve[i].0 as f64);
+        med.push(m);
+        lo.push(v[0]);
+        hi.push(v[v.len() - 1]);
     }
-    if result.stopped && interrupt.load(Ordering::SeqCst) {
-        eprintln!(
-            "interrupted: kept {} updates; log finished",
-            result.iterations
-        );
-        std::process::exit(130);
+    (xs, med, lo, hi)
+}
+
+fn write_curve(
+    dir: &std::path::Path,
+    xs: &[f64],
+    med: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    seeds: usize,
+) -> Result<()> {
+    use std::fmt::Write as _;
+    let mut csv = String::from("rollouts,median_distance,min_distance,max_distance\n");
+    for i in 0..xs.len() {
+        writeln!(csv, "{},{},{},{}", xs[i], med[i], lo[i], hi[i])?;
     }
+    crate::output::write_atomic(&dir.join("tball_curve.csv"), csv.as_bytes())?;
+    let series = crate::plots::Series::new(
+        format!("median of {seeds} seeds"),
+        xs.to_vec(),
+        med.to_vec(),
+    )
+    .with_band(lo.to_vec(), hi.to_vec());
+    crate::plots::xy_plot(
+        &dir.join("tball_curve"),
+        "T-ball: noise-free distance during eNAC learning (band: min to max over seeds)",
+        &crate::plots::Axes {
+            x_label: "rollouts".into(),
+            y_label: "distance p_x (m)".into(),
+            x_log: false,
+            y_log: false,
+        },
+        &[series],
+    )?;
     Ok(())
 }
 
