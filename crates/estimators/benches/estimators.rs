@@ -6,9 +6,19 @@
 //! At K = 70 with M = 20 < K + 1, the regressions (fd, enac, enac-tv) need
 //! regularisation (Tikhonov λ = 1e-6); the block-diagonal eNAC of the arm
 //! (7 blocks of 10) needs none.
+//!
+//! `push-batch` fills a batch with the M rollouts (validation plus every
+//! per-rollout and batch-wide sum computed at push time); divide by M for the
+//! cost per rollout.
+//!
+//! Every benchmark is measured twice: in wall-clock time (criterion's
+//! default) and, on Linux, in CPU time of the benchmarking thread (`cpu/…`
+//! groups, `clock_gettime(CLOCK_THREAD_CPUTIME_ID)`), which is the figure to
+//! quote on a shared, oversubscribed machine.
 
 use std::hint::black_box;
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{Criterion, criterion_group, criterion_main};
 use motorskill_estimators::{
     Enac, EnacTv, FiniteDifference, Gpomdp, GradientEstimator, Regularization, Reinforce,
@@ -44,7 +54,72 @@ fn perturbations(k: usize) -> (Vec<f64>, Vec<f64>) {
     (d, j)
 }
 
-fn bench(c: &mut Criterion) {
+/// CPU time of the calling thread (Linux `CLOCK_THREAD_CPUTIME_ID`).
+#[cfg(target_os = "linux")]
+struct ThreadCpuTime(WallTime);
+
+#[cfg(target_os = "linux")]
+mod cpu_clock {
+    #[repr(C)]
+    struct Timespec {
+        tv_sec: i64,
+        tv_nsec: i64,
+    }
+    unsafe extern "C" {
+        fn clock_gettime(clock: i32, tp: *mut Timespec) -> i32;
+    }
+    /// `CLOCK_THREAD_CPUTIME_ID` on Linux.
+    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+
+    /// Nanoseconds of CPU time consumed by the calling thread.
+    pub fn thread_cpu_ns() -> u64 {
+        let mut ts = Timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid, writable timespec (two 64-bit fields on
+        // 64-bit Linux) and the clock id is a constant the kernel defines.
+        let rc = unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+        ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+    }
+}
+
+#[cfg(target_os = "linux")]
+impl Measurement for ThreadCpuTime {
+    type Intermediate = u64;
+    type Value = u64;
+    fn start(&self) -> u64 {
+        cpu_clock::thread_cpu_ns()
+    }
+    fn end(&self, start: u64) -> u64 {
+        cpu_clock::thread_cpu_ns() - start
+    }
+    fn add(&self, a: &u64, b: &u64) -> u64 {
+        a + b
+    }
+    fn zero(&self) -> u64 {
+        0
+    }
+    fn to_f64(&self, v: &u64) -> f64 {
+        *v as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        // Values are nanoseconds, as for wall time.
+        self.0.formatter()
+    }
+}
+
+fn wall(c: &mut Criterion) {
+    bench(c, "");
+}
+
+#[cfg(target_os = "linux")]
+fn cpu(c: &mut Criterion<ThreadCpuTime>) {
+    bench(c, "cpu/");
+}
+
+fn bench<T: Measurement>(c: &mut Criterion<T>, prefix: &str) {
     for k in [10usize, 70] {
         let b = batch(k);
         let reg = if k + 1 > M {
@@ -52,7 +127,7 @@ fn bench(c: &mut Criterion) {
         } else {
             Regularization::None
         };
-        let mut group = c.benchmark_group(format!("K={k}"));
+        let mut group = c.benchmark_group(format!("{prefix}K={k}"));
         let (d, j) = perturbations(k);
         let fd = FiniteDifference::new().regularization(reg);
         group.bench_function("fd", |bench| {
@@ -96,5 +171,14 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+criterion_group!(wall_time, wall);
+#[cfg(target_os = "linux")]
+criterion_group! {
+    name = cpu_time;
+    config = Criterion::default().with_measurement(ThreadCpuTime(WallTime));
+    targets = cpu
+}
+#[cfg(target_os = "linux")]
+criterion_main!(wall_time, cpu_time);
+#[cfg(not(target_os = "linux"))]
+criterion_main!(wall_time);

@@ -15,7 +15,15 @@ use crate::EstimatorError;
 /// - the score sums T = Σ_k ψ_k (Table 3 line 4, Table 5 line 4),
 /// - the returns R = Σ_k a_k r_k (Eq. 47),
 /// - the cumulative scores c_k = Σ_{l≤k} ψ_l (Table 4, Table 6),
-/// - the weighted rewards a_k r_k.
+/// - the weighted rewards a_k r_k,
+///
+/// and, summed over the rollouts pushed so far (so that an estimate costs
+/// O(S·K + K²) instead of O(M·S·K²)):
+/// - the Table 6 Fisher sum F = Σ_m Σ_k c_k ψ_kᵀ (K×K, line 4),
+/// - the eligibilities φ_k = Σ_m c_k (Table 6 line 6) and the per-step sums
+///   Σ_m c_k a_k r_k, Σ_m c_k², Σ_m c_k² a_k r_k (elementwise; Table 4
+///   lines 4 and 6),
+/// - the per-step reward sums r̄_k = Σ_m a_k r_k (Table 6 line 7).
 ///
 /// A batch may instead hold finite-difference rollouts, each with a parameter
 /// perturbation Δθ (Table 2), via [`push_perturbed`](Self::push_perturbed);
@@ -46,6 +54,50 @@ pub struct RolloutBatch {
     returns: Vec<f64>,
     perturbations: Vec<f64>,
     perturbed: Option<bool>,
+    /// Boxed: keeps the batch (and enums holding one) small.
+    totals: Box<Totals>,
+}
+
+/// Sums over the rollouts of a batch, updated by every successful push.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Totals {
+    /// Σ_m Σ_k c_k ψ_kᵀ, K×K column-major.
+    tv_fisher: Vec<f64>,
+    /// Σ_m c_k, S×K row-major.
+    cum: Vec<f64>,
+    /// Σ_m c_k a_k r_k, S×K row-major.
+    cum_ar: Vec<f64>,
+    /// Σ_m c_k², S×K row-major (elementwise square).
+    cum_sq: Vec<f64>,
+    /// Σ_m c_k² a_k r_k, S×K row-major.
+    cum_sq_ar: Vec<f64>,
+    /// Σ_m a_k r_k, S entries.
+    ar: Vec<f64>,
+}
+
+impl Totals {
+    fn zeroed(&mut self, k: usize, s: usize) {
+        for (v, len) in [
+            (&mut self.tv_fisher, k * k),
+            (&mut self.cum, s * k),
+            (&mut self.cum_ar, s * k),
+            (&mut self.cum_sq, s * k),
+            (&mut self.cum_sq_ar, s * k),
+            (&mut self.ar, s),
+        ] {
+            v.clear();
+            v.resize(len, 0.0);
+        }
+    }
+
+    fn clear(&mut self) {
+        self.tv_fisher.clear();
+        self.cum.clear();
+        self.cum_ar.clear();
+        self.cum_sq.clear();
+        self.cum_sq_ar.clear();
+        self.ar.clear();
+    }
 }
 
 fn check_finite(what: &'static str, rollout: usize, values: &[f64]) -> Result<(), EstimatorError> {
@@ -92,6 +144,7 @@ impl RolloutBatch {
             returns: Vec::new(),
             perturbations: Vec::new(),
             perturbed: None,
+            totals: Box::default(),
         }
     }
 
@@ -147,37 +200,64 @@ impl RolloutBatch {
             check_finite("weights", rollout, w)?;
         }
         // Sums of finite values can still overflow; check before committing.
+        // A running sum of finite terms that ever overflows stays non-finite,
+        // so checking the final sums checks every partial sum.
         let mut sums = vec![0.0; k];
-        let base = self.cumulative.len();
-        self.cumulative.reserve(s * k);
         for step in scores.chunks_exact(k) {
             for (acc, &psi) in sums.iter_mut().zip(step) {
                 *acc += psi;
             }
-            self.cumulative.extend_from_slice(&sums);
         }
         let mut ret = 0.0;
-        let wr_base = self.weighted_rewards.len();
         for (i, &r) in rewards.iter().enumerate() {
-            let a = weights.map_or(1.0, |w| w[i]);
-            let ar = a * r;
-            ret += ar;
-            self.weighted_rewards.push(ar);
+            ret += weights.map_or(1.0, |w| w[i]) * r;
         }
-        let overflow = !ret.is_finite()
-            || self.cumulative[base..].iter().any(|v| !v.is_finite())
-            || self.weighted_rewards[wr_base..]
-                .iter()
-                .any(|v| !v.is_finite());
-        if overflow {
-            self.cumulative.truncate(base);
-            self.weighted_rewards.truncate(wr_base);
+        if !ret.is_finite() || sums.iter().any(|v| !v.is_finite()) {
             return Err(EstimatorError::NonFinite {
                 what: "sums of scores or weighted rewards",
                 rollout,
                 index: 0,
             });
         }
+        if self.totals.ar.len() != s {
+            self.totals.zeroed(k, s);
+        }
+        let base = self.cumulative.len();
+        self.cumulative.reserve(s * k);
+        self.weighted_rewards.reserve(s);
+        let t = &mut *self.totals;
+        let mut c = vec![0.0; k];
+        for (step, psi) in scores.chunks_exact(k).enumerate() {
+            let ar = weights.map_or(1.0, |w| w[step]) * rewards[step];
+            self.weighted_rewards.push(ar);
+            t.ar[step] += ar;
+            let row = step * k..(step + 1) * k;
+            let cum = &mut t.cum[row.clone()];
+            let cum_ar = &mut t.cum_ar[row.clone()];
+            let cum_sq = &mut t.cum_sq[row.clone()];
+            let cum_sq_ar = &mut t.cum_sq_ar[row];
+            for h in 0..k {
+                let ch = c[h] + psi[h];
+                c[h] = ch;
+                let c2 = ch * ch;
+                cum[h] += ch;
+                cum_ar[h] += ch * ar;
+                cum_sq[h] += c2;
+                cum_sq_ar[h] += c2 * ar;
+            }
+            self.cumulative.extend_from_slice(&c);
+        }
+        // Σ_k c_k ψ_kᵀ of this rollout, added to the batch's sum.
+        crate::linalg::gemm_abt(
+            &mut t.tv_fisher,
+            k,
+            k,
+            s,
+            &self.cumulative[base..],
+            scores,
+            k,
+            true,
+        );
         self.scores.extend_from_slice(scores);
         self.rewards.extend_from_slice(rewards);
         match weights {
@@ -265,6 +345,7 @@ impl RolloutBatch {
         self.returns.clear();
         self.perturbations.clear();
         self.perturbed = None;
+        self.totals.clear();
     }
 
     /// Scores of rollout `m` (S·K, row-major by step). Panics if `m >= len()`.
@@ -335,14 +416,34 @@ impl RolloutBatch {
         &self.perturbations
     }
 
-    /// All scores, (M·S)×K row-major (equivalently K×(M·S) column-major).
-    pub(crate) fn all_scores(&self) -> &[f64] {
-        &self.scores
+    /// Σ_m Σ_k c_k ψ_kᵀ over the batch (Table 6 line 4), K×K column-major.
+    pub(crate) fn tv_fisher_sum(&self) -> &[f64] {
+        &self.totals.tv_fisher
     }
 
-    /// All cumulative scores, same layout as [`all_scores`](Self::all_scores).
-    pub(crate) fn all_cumulative(&self) -> &[f64] {
-        &self.cumulative
+    /// Σ_m c_k over the batch (the φ_k of Table 6 line 6), S×K row-major.
+    pub(crate) fn cumulative_sum(&self) -> &[f64] {
+        &self.totals.cum
+    }
+
+    /// Σ_m c_k a_k r_k over the batch, S×K row-major.
+    pub(crate) fn cumulative_reward_sum(&self) -> &[f64] {
+        &self.totals.cum_ar
+    }
+
+    /// Σ_m c_k² over the batch (elementwise), S×K row-major.
+    pub(crate) fn cumulative_square_sum(&self) -> &[f64] {
+        &self.totals.cum_sq
+    }
+
+    /// Σ_m c_k² a_k r_k over the batch (elementwise), S×K row-major.
+    pub(crate) fn cumulative_square_reward_sum(&self) -> &[f64] {
+        &self.totals.cum_sq_ar
+    }
+
+    /// Σ_m a_k r_k over the batch (the r̄_k of Table 6 line 7), S entries.
+    pub(crate) fn weighted_reward_sum(&self) -> &[f64] {
+        &self.totals.ar
     }
 }
 

@@ -8,7 +8,7 @@
 
 use crate::linalg::{
     Cholesky, Cond1, Lu, axpy, check_finite_matrix, condition_general, condition_symmetric, dot,
-    gemm_abt, norm1, pinv_solve_general, pinv_solve_symmetric,
+    norm1, pinv_solve_general, pinv_solve_symmetric,
 };
 use crate::{
     Estimate, EstimatorError, EstimatorKind, Fisher, GradientEstimator, Regularization,
@@ -398,63 +398,79 @@ fn table6(
     const G_NAME: &str = "M·F − ΦΦᵀ (Table 6 line 7)";
     let (k, s, m) = (batch.num_params(), batch.num_steps(), batch.len());
     let mf = m as f64;
-    let total = m * s;
-    let cum = &batch.all_cumulative()[off..];
-    let psi = &batch.all_scores()[off..];
-    // Line 4: F = Σ_m Σ_k c_k ψ_kᵀ, one product over all M·S steps.
+    // All four sums are kept by the batch, accumulated at push time.
+    // Line 4: F = Σ_m Σ_k c_k ψ_kᵀ (this block of the K×K sum).
+    let full = batch.tv_fisher_sum();
     let mut f = vec![0.0; n * n];
-    gemm_abt(&mut f, n, n, total, cum, psi, k, false);
-    // Line 5: g = Σ_m Σ_k c_k a_k r_k.  Line 6: Φ_h = Σ_m c_h (n×S).
-    // Line 7: r̄_h = Σ_m a_h r_h.
+    for (j, col) in f.chunks_exact_mut(n).enumerate() {
+        let src = (off + j) * k + off;
+        col.copy_from_slice(&full[src..src + n]);
+    }
+    // Line 6: Φ = [φ_0 … φ_H], φ_h = Σ_m c_h: rows of the S×K sum, stride K.
+    let phi_all = batch.cumulative_sum();
+    let phi_row = |step: usize| &phi_all[step * k + off..step * k + off + n];
+    // Line 5: g = Σ_m Σ_k c_k a_k r_k.  Line 7: r̄_h = Σ_m a_h r_h.
     let mut g = vec![0.0; n];
-    let mut phi = vec![0.0; n * s];
-    let mut rbar = vec![0.0; s];
-    for r in 0..m {
-        let c = &batch.cumulative_scores(r)[off..];
-        let a = batch.weighted_rewards(r);
-        for step in 0..s {
-            let cs = &c[step * k..step * k + n];
-            axpy(&mut g, a[step], cs);
-            let ph = &mut phi[step * n..(step + 1) * n];
-            for (p, v) in ph.iter_mut().zip(cs) {
-                *p += v;
-            }
-            rbar[step] += a[step];
+    for row in batch.cumulative_reward_sum().chunks_exact(k) {
+        for (gi, v) in g.iter_mut().zip(&row[off..off + n]) {
+            *gi += v;
         }
     }
+    let rbar = batch.weighted_reward_sum();
     check_finite_matrix(&f, F_NAME)?;
-    let cond = condition_general(&f, n);
     let fisher: Vec<f64> = f.iter().map(|v| v / mf).collect();
     let phi_t = |x: &[f64], out: &mut [f64]| {
         // out (S) = Φᵀ x
         for (step, o) in out.iter_mut().enumerate() {
-            *o = dot(&phi[step * n..(step + 1) * n], x);
+            *o = dot(phi_row(step), x);
         }
     };
     let phi_mul = |y: &[f64], out: &mut [f64]| {
         // out (n) = Φ y
         out.iter_mut().for_each(|v| *v = 0.0);
         for (step, &yk) in y.iter().enumerate() {
-            axpy(out, yk, &phi[step * n..(step + 1) * n]);
+            axpy(out, yk, phi_row(step));
         }
     };
-    // G = M F − Φ Φᵀ (n×n), Φ Φᵀ = Σ_h φ_h φ_hᵀ.
+    // G = M F − Φ Φᵀ (n×n), Φ Φᵀ = Σ_h φ_h φ_hᵀ (symmetric: lower triangle,
+    // then mirrored).
     let mut ppt = vec![0.0; n * n];
-    gemm_abt(&mut ppt, n, n, s, &phi, &phi, n, false);
+    for step in 0..s {
+        let p = phi_row(step);
+        for c in 0..n {
+            let pc = p[c];
+            let col = &mut ppt[c * n + c..(c + 1) * n];
+            for (d, v) in col.iter_mut().zip(&p[c..]) {
+                *d += pc * v;
+            }
+        }
+    }
+    for c in 0..n {
+        for row in c + 1..n {
+            ppt[c + row * n] = ppt[row + c * n];
+        }
+    }
     if let Regularization::PseudoInverse { rcond } = *reg {
+        let cond = condition_general(&f, n);
         // Schur complement in the baselines: G w = M g − Φ r̄, b = (r̄ − Φᵀw)/M.
         let gm: Vec<f64> = f.iter().zip(&ppt).map(|(fi, pi)| mf * fi - pi).collect();
         let mut pr = vec![0.0; n];
-        phi_mul(&rbar, &mut pr);
+        phi_mul(rbar, &mut pr);
         let rhs: Vec<f64> = g.iter().zip(&pr).map(|(gi, p)| mf * gi - p).collect();
         let w = pinv_solve_general(&gm, n, &rhs, rcond)?;
         let mut b = vec![0.0; s];
         phi_t(&w, &mut b);
-        for (bk, rk) in b.iter_mut().zip(&rbar) {
+        for (bk, rk) in b.iter_mut().zip(rbar) {
             *bk = (rk - *bk) / mf;
         }
         return Ok(Table6 { w, b, fisher, cond });
     }
+    // κ₁(F) from its LU, which is reused for the solves when F is not shifted.
+    let lu_plain = Lu::new(&f, n);
+    let cond = Cond1 {
+        norm: norm1(&f, n),
+        inv_norm: lu_plain.as_ref().map_or(f64::INFINITY, Lu::inverse_norm1),
+    };
     if reg.is_none() && cond.value() > max_condition {
         return Err(EstimatorError::IllConditioned {
             matrix: F_NAME,
@@ -464,10 +480,15 @@ fn table6(
     }
     let shift = tikhonov_shift(reg, m);
     let mut freg = f;
-    for i in 0..n {
-        freg[i + i * n] += shift;
+    let lu_f = if shift == 0.0 {
+        lu_plain
+    } else {
+        for i in 0..n {
+            freg[i + i * n] += shift;
+        }
+        Lu::new(&freg, n)
     }
-    let lu_f = Lu::new(&freg, n).ok_or(EstimatorError::SingularMatrix { matrix: F_NAME })?;
+    .ok_or(EstimatorError::SingularMatrix { matrix: F_NAME })?;
     let gm: Vec<f64> = freg.iter().zip(&ppt).map(|(fi, pi)| mf * fi - pi).collect();
     let lu_g = Lu::new(&gm, n).ok_or(EstimatorError::SingularMatrix { matrix: G_NAME })?;
     if reg.is_none() {
@@ -485,7 +506,7 @@ fn table6(
     lu_f.solve_in_place(&mut u);
     let mut v = vec![0.0; s];
     phi_t(&u, &mut v);
-    for (vk, rk) in v.iter_mut().zip(&rbar) {
+    for (vk, rk) in v.iter_mut().zip(rbar) {
         *vk = rk - *vk;
     }
     // b = Q v = M⁻¹ (v + Φᵀ G⁻¹ Φ v)   (Q applied, never formed)

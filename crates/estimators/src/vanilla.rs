@@ -207,23 +207,11 @@ impl Gpomdp {
         if self.baseline == VanillaBaseline::None {
             return b;
         }
-        let mut den = vec![0.0; s * k];
-        for m in 0..batch.len() {
-            let c = batch.cumulative_scores(m);
-            let ar = batch.weighted_rewards(m);
-            for step in 0..s {
-                let cs = &c[step * k..(step + 1) * k];
-                let num = &mut b[step * k..(step + 1) * k];
-                let d = &mut den[step * k..(step + 1) * k];
-                for h in 0..k {
-                    let c2 = cs[h] * cs[h];
-                    num[h] += c2 * ar[step];
-                    d[h] += c2;
-                }
-            }
-        }
-        for (bv, d) in b.iter_mut().zip(&den) {
-            *bv = if *d == 0.0 { 0.0 } else { *bv / d };
+        // Σ_m c_k² a_k r_k and Σ_m c_k², kept by the batch (push time).
+        let num = batch.cumulative_square_reward_sum();
+        let den = batch.cumulative_square_sum();
+        for ((bv, n), d) in b.iter_mut().zip(num).zip(den) {
+            *bv = if *d == 0.0 { 0.0 } else { n / d };
         }
         b
     }
@@ -247,15 +235,17 @@ impl GradientEstimator for Gpomdp {
         let mut g = vec![0.0; k];
         match self.form {
             GpomdpForm::Gpomdp => {
-                for r in 0..m {
-                    let c = batch.cumulative_scores(r);
-                    let ar = batch.weighted_rewards(r);
-                    for l in 0..s {
-                        let cl = &c[l * k..(l + 1) * k];
-                        let bl = &b[l * k..(l + 1) * k];
-                        for h in 0..k {
-                            g[h] += cl[h] * (ar[l] - bl[h]);
-                        }
+                // Σ_m Σ_l c_l (a_l r_l − b_l) = Σ_l (Σ_m c_l a_l r_l − b_l Σ_m c_l),
+                // from the batch's per-step sums (push time): O(S·K).
+                let car = batch.cumulative_reward_sum();
+                let cs = batch.cumulative_sum();
+                for ((ca, c), bl) in car
+                    .chunks_exact(k)
+                    .zip(cs.chunks_exact(k))
+                    .zip(b.chunks_exact(k))
+                {
+                    for h in 0..k {
+                        g[h] += ca[h] - bl[h] * c[h];
                     }
                 }
             }
