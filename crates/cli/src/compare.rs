@@ -28,7 +28,11 @@
 //!
 //! # Outputs (into `--out DIR`)
 //! `results.csv`, `results.md` (also printed on stdout), `compare.mcap` (the
-//! full log; see [`write_log`]), `tuning.rs` (the tuned table in the format
+//! full log: metadata `config` with the whole comparison's settings, tuning
+//! and per-run outcome; runs `{policy}/{task}/{estimator}/seed{n}` with the
+//! iteration channel and the final movement; runs
+//! `{policy}/{task}/{initial,analytic,optimum}` with the reference movements),
+//! `tuning.rs` (the tuned table in the format
 //! of `crates/cli/src/tuning.rs`), and the figures
 //! `fig4_learning_curves`, `fig2_reach_{dmp,spline}` and
 //! `fig3_via_{dmp,spline}` (SVG and PNG), drawn from the log by
@@ -158,17 +162,28 @@ impl Outcome {
         self.records.last().map_or(f64::INFINITY, |r| r.gap)
     }
 
-    /// Tuning score: mean log₁₀ gap over the updates (+∞ when diverged).
+    /// Tuning score: the area under log₁₀ gap against log rollouts (the axes of
+    /// Fig. 4), normalised by the log-rollout span, so that every decade of
+    /// rollouts weighs the same and early progress counts; +∞ when diverged.
     fn score(&self) -> f64 {
         if self.diverged || self.records.is_empty() {
             return f64::INFINITY;
         }
-        let sum: f64 = self
+        let pts: Vec<(f64, f64)> = self
             .records
             .iter()
-            .map(|r| r.gap.max(SCORE_FLOOR).log10())
-            .sum();
-        sum / self.records.len() as f64
+            .filter(|r| r.rollouts > 0)
+            .map(|r| ((r.rollouts as f64).ln(), r.gap.max(SCORE_FLOOR).log10()))
+            .collect();
+        match pts.len() {
+            0 => f64::INFINITY,
+            1 => pts[0].1,
+            n => {
+                let span = pts[n - 1].0 - pts[0].0;
+                let area: f64 = pts.windows(2).map(|w| (w[1].0 - w[0].0) * w[1].1).sum();
+                area / span
+            }
+        }
     }
 }
 
@@ -661,17 +676,15 @@ fn write_log(
         for r in &o.records {
             log.log_iteration_in(name, r)?;
         }
-        if !o.diverged {
-            if let Some(last) = o.records.last() {
-                let (p, t) = name_policy_task(name);
-                if let Some((_, _, task)) = tasks
-                    .iter()
-                    .find(|(pp, tt, _)| pp.name() == p && tt.name() == t)
-                {
-                    let m = task.benchmark().movement(&last.theta)?;
-                    log.log_trajectory_in(name, &trajectory_of(&m))?;
-                }
-            }
+        let (p, t) = name_policy_task(name);
+        if !o.diverged
+            && let Some(last) = o.records.last()
+            && let Some((_, _, task)) = tasks
+                .iter()
+                .find(|(pp, tt, _)| pp.name() == p && tt.name() == t)
+        {
+            let m = task.benchmark().movement(&last.theta)?;
+            log.log_trajectory_in(name, &trajectory_of(&m))?;
         }
     }
     log.finish()?;
@@ -902,7 +915,7 @@ fn compare_into(
         "tuning": {
             "seeds": (0..args.tune_seeds as u64).map(|s| TUNING_SEED_BASE + s).collect::<Vec<_>>(),
             "rollouts": tune_budget,
-            "score": "median over tuning seeds of the mean log10 gap over updates; any divergence fails",
+            "score": "median over tuning seeds of the area under log10 gap against log rollouts (Fig. 4 axes), per decade; any divergence fails",
             "diverged_gap": DIVERGED_GAP,
             "results": tuning_json,
         },

@@ -73,24 +73,24 @@ pub fn figures_from_log(contents: &LogContents, dir: &Path) -> Result<Vec<PathBu
     let mut runs = Vec::new();
     for (name, run) in &contents.runs {
         let parts: Vec<&str> = name.split('/').collect();
-        if let [policy, task, estimator, seed] = parts[..] {
-            if let Some(seed) = seed.strip_prefix("seed").and_then(|s| s.parse().ok()) {
-                let diverged = contents.config["runs"][name.as_str()]["diverged"]
-                    .as_bool()
-                    .unwrap_or_else(|| {
-                        run.iterations
-                            .last()
-                            .is_none_or(|r| !(r.gap.is_finite() && r.gap <= DIVERGED_GAP))
-                    });
-                runs.push(CompareRun {
-                    policy,
-                    task,
-                    estimator,
-                    seed,
-                    run,
-                    diverged,
+        if let [policy, task, estimator, seed] = parts[..]
+            && let Some(seed) = seed.strip_prefix("seed").and_then(|s| s.parse().ok())
+        {
+            let diverged = contents.config["runs"][name.as_str()]["diverged"]
+                .as_bool()
+                .unwrap_or_else(|| {
+                    run.iterations
+                        .last()
+                        .is_none_or(|r| !(r.gap.is_finite() && r.gap <= DIVERGED_GAP))
                 });
-            }
+            runs.push(CompareRun {
+                policy,
+                task,
+                estimator,
+                seed,
+                run,
+                diverged,
+            });
         }
     }
     if !runs.is_empty() {
@@ -212,17 +212,17 @@ fn compare_figures(
                 .total_cmp(&b.final_gap())
                 .then(a.seed.cmp(&b.seed))
         });
-        if let Some(m) = fd.get((fd.len().max(1) - 1) / 2) {
-            if let Some(tr) = m.run.trajectory.as_ref() {
-                curves.push(movement_series(
-                    &format!(
-                        "finite differences (median seed {}, gap {:.1e})",
-                        m.seed,
-                        m.final_gap()
-                    ),
-                    tr,
-                ));
-            }
+        if let Some(m) = fd.get((fd.len().max(1) - 1) / 2)
+            && let Some(tr) = m.run.trajectory.as_ref()
+        {
+            curves.push(movement_series(
+                &format!(
+                    "finite differences (median seed {}, gap {:.1e})",
+                    m.seed,
+                    m.final_gap()
+                ),
+                tr,
+            ));
         }
         let (fig, task_title) = if t == "via" {
             ("fig3", "via point")
