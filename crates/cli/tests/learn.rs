@@ -162,14 +162,11 @@ fn learn_config_file_and_flags() {
     assert_eq!(v["rollouts"], 30);
 }
 
-/// Reads an MCAP file with the mcap crate: topics → (schema name, schema
-/// encoding, message encoding, count), and the metadata.
-fn inspect(
-    path: &Path,
-) -> (
-    BTreeMap<String, (String, String, String, u64)>,
-    BTreeMap<String, String>,
-) {
+/// Per topic: (schema name, schema encoding, message encoding, message count).
+type Channels = BTreeMap<String, (String, String, String, u64)>;
+
+/// Reads an MCAP file with the mcap crate: its channels and its metadata.
+fn inspect(path: &Path) -> (Channels, BTreeMap<String, String>) {
     let bytes = std::fs::read(path).unwrap();
     let mut channels = BTreeMap::new();
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
