@@ -534,7 +534,9 @@ fn table6(
 /// F = Σ Σ_k c_k ψ_kᵀ (not symmetric: LU with partial pivoting),
 /// g = Σ Σ_k c_k a_k r_k, Φ = [φ_0 … φ_H], φ_h = Σ c_h, r̄_h = Σ a_h r_h;
 /// b = Q(r̄ − ΦᵀF⁻¹g), Q = M⁻¹(I + Φᵀ(M F − ΦΦᵀ)⁻¹Φ), w = F⁻¹(g − Φ b).
-/// The S×S matrix Q is never formed; it is applied to vectors.
+/// The S×S matrix Q is never formed; it is applied to vectors. F, Φ, g and
+/// r̄ are sums the [`RolloutBatch`] accumulates at push time, so an estimate
+/// costs O(S·K² + K³), independent of M.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnacTv {
     regularization: Regularization,
