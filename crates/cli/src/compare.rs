@@ -119,7 +119,8 @@ pub struct CompareArgs {
     /// skips the search and uses the built-in tuned table of `learn`.
     #[arg(long, default_value_t = 3)]
     pub tune_seeds: usize,
-    /// Rollout budget of the tuning runs (default: --rollouts).
+    /// Rollout budget of the tuning runs [default: 1000, the budget of `learn`,
+    /// whose defaults this search sets]. The score is the final gap at it.
     #[arg(long)]
     pub tune_rollouts: Option<usize>,
 }
@@ -162,28 +163,13 @@ impl Outcome {
         self.records.last().map_or(f64::INFINITY, |r| r.gap)
     }
 
-    /// Tuning score: the area under log₁₀ gap against log rollouts (the axes of
-    /// Fig. 4), normalised by the log-rollout span, so that every decade of
-    /// rollouts weighs the same and early progress counts; +∞ when diverged.
+    /// Tuning score: log₁₀ of the final gap at the tuning budget (the
+    /// performance a user of `learn` gets at that budget); +∞ when diverged.
     fn score(&self) -> f64 {
         if self.diverged || self.records.is_empty() {
             return f64::INFINITY;
         }
-        let pts: Vec<(f64, f64)> = self
-            .records
-            .iter()
-            .filter(|r| r.rollouts > 0)
-            .map(|r| ((r.rollouts as f64).ln(), r.gap.max(SCORE_FLOOR).log10()))
-            .collect();
-        match pts.len() {
-            0 => f64::INFINITY,
-            1 => pts[0].1,
-            n => {
-                let span = pts[n - 1].0 - pts[0].0;
-                let area: f64 = pts.windows(2).map(|w| (w[1].0 - w[0].0) * w[1].1).sum();
-                area / span
-            }
-        }
+        self.final_gap().max(SCORE_FLOOR).log10()
     }
 }
 
@@ -762,7 +748,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             }
         }
     }
-    let tune_budget = args.tune_rollouts.unwrap_or(args.rollouts);
+    let tune_budget = args.tune_rollouts.unwrap_or(crate::settings::DEFAULT_ROLLOUTS);
     for c in &configs {
         run_settings(args, *c, None, 0, args.rollouts)?.learn_config()?;
         run_settings(args, *c, None, 0, tune_budget)?.learn_config()?;
@@ -915,7 +901,7 @@ fn compare_into(
         "tuning": {
             "seeds": (0..args.tune_seeds as u64).map(|s| TUNING_SEED_BASE + s).collect::<Vec<_>>(),
             "rollouts": tune_budget,
-            "score": "median over tuning seeds of the area under log10 gap against log rollouts (Fig. 4 axes), per decade; any divergence fails",
+            "score": "median over tuning seeds of log10 of the final gap at the tuning budget; any divergence fails",
             "diverged_gap": DIVERGED_GAP,
             "results": tuning_json,
         },
