@@ -748,7 +748,9 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             }
         }
     }
-    let tune_budget = args.tune_rollouts.unwrap_or(crate::settings::DEFAULT_ROLLOUTS);
+    let tune_budget = args
+        .tune_rollouts
+        .unwrap_or(crate::settings::DEFAULT_ROLLOUTS);
     for c in &configs {
         run_settings(args, *c, None, 0, args.rollouts)?.learn_config()?;
         run_settings(args, *c, None, 0, tune_budget)?.learn_config()?;
