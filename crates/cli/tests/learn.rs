@@ -4,37 +4,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use assert_cmd::Command;
+mod common;
 
-fn motorskill() -> Command {
-    Command::cargo_bin("motorskill").unwrap()
-}
-
-fn json_out(args: &[&str]) -> serde_json::Value {
-    let out = motorskill().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
-
-/// Runs and expects exit code 2, one error line mentioning `needle`, nothing on stdout.
-fn fails_with(args: &[&str], needle: &str) {
-    let out = motorskill().args(args).output().unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{args:?} should fail with exit code 2"
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains(needle),
-        "{args:?}: stderr {err:?} lacks {needle:?}"
-    );
-    assert!(out.stdout.is_empty(), "{args:?} printed to stdout");
-}
+use common::{fails_with, json_out, motorskill};
 
 fn files_in(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)

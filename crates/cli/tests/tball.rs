@@ -3,32 +3,11 @@
 
 use std::path::Path;
 
-use assert_cmd::Command;
+mod common;
+
+use common::{fails_with, motorskill};
 
 const URDF: &str = include_str!("../../../robots/arm7.urdf");
-
-fn motorskill() -> Command {
-    Command::cargo_bin("motorskill").unwrap()
-}
-
-fn fails_with(args: &[&str], needle: &str) {
-    let out = motorskill().args(args).output().unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{args:?} should fail with exit code 2"
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains(needle),
-        "{args:?}: stderr {err:?} lacks {needle:?}"
-    );
-    assert_eq!(
-        err.trim_end().lines().count(),
-        1,
-        "{args:?}: not one line: {err:?}"
-    );
-}
 
 fn write(dir: &Path, name: &str, text: &str) -> String {
     let p = dir.join(name);

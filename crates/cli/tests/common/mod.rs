@@ -1,0 +1,44 @@
+//! Helpers shared by the command-line tests.
+#![allow(dead_code)]
+
+use assert_cmd::Command;
+
+/// The `motorskill` binary of this build.
+pub fn motorskill() -> Command {
+    Command::cargo_bin("motorskill").unwrap()
+}
+
+/// Runs `args`, expects success, parses stdout as one JSON value.
+pub fn json_out(args: &[&str]) -> serde_json::Value {
+    let out = motorskill().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// Runs `args` and expects exit code 2 with one error line mentioning `needle`
+/// and nothing on stdout.
+pub fn fails_with(args: &[&str], needle: &str) {
+    let out = motorskill().args(args).output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{args:?} should fail with exit code 2"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(needle),
+        "{args:?}: stderr {err:?} lacks {needle:?}"
+    );
+    assert!(out.stdout.is_empty(), "{args:?} printed to stdout");
+    if !err.contains("Usage:") && !err.contains("For more information") {
+        assert_eq!(
+            err.trim_end().lines().count(),
+            1,
+            "{args:?}: not one line: {err:?}"
+        );
+    }
+}
