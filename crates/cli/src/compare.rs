@@ -5,26 +5,31 @@
 //! (DMP, splines), each from `--seeds` seeds (0, 1, …) with a budget of
 //! `--rollouts` rollouts.
 //!
-//! # Step sizes
+//! # Tuning
 //! The paper chose each learning rate "manually … to maximize the performance
-//! while not destabilizing the gradient descent" (Section 5.1). Here a
-//! built-in grid search does it, on tuning seeds 1000, 1001, … that are
-//! disjoint from the evaluation seeds:
+//! while not destabilizing the gradient descent", and "all other settings were
+//! optimized in order to make each of these algorithms as good as possible"
+//! (Section 5.1). Here a built-in grid search does it, per (policy, task,
+//! estimator), on tuning seeds 1000, 1001, … that are disjoint from the
+//! evaluation seeds, over
 //!
-//! * fixed α (fd, reinforce, gpomdp): 10⁻⁷ … 10⁻¹ by decades, then the two
-//!   neighbours 3·10^(k−1) and 3·10^k of the best decade 10^k;
-//! * KL bound ε of Eq. 35 (enac, enac-tv): 0.1 … 100 by decades, refined the
-//!   same way (so 0.03 … 300).
+//! * the exploration σ ∈ [`SIGMA_GRID`] (unless `--sigma` fixes it; `fd` does
+//!   not explore and keeps the first);
+//! * the step rule: a fixed learning rate α for every estimator (Eq. 11,
+//!   Table 1; for eNAC θ ← θ + αw, Table 5), and for the natural estimators
+//!   also the KL bound ε of Eq. 35;
+//! * its size: α on 10⁻⁷ … 10⁻¹ by decades, ε on 0.1 … 100 by decades; where
+//!   the best decade lies on an edge, the grid is extended by one decade
+//!   beyond it (up to three times, within 10⁻¹⁰ … 10² for α and 10⁻³ … 10⁶
+//!   for ε); then the two neighbours 3·10^(k−1) and 3·10^k of the best
+//!   decade 10^k are tried.
 //!
-//! Where the best decade lies on an edge of the grid, the grid is first
-//! extended by one decade beyond that edge (up to three times, within
-//! 10⁻¹⁰ … 10² for α and 10⁻³ … 10⁴ for ε).
-//!
-//! The score of a step size is the median over the tuning seeds of the area
-//! under the log₁₀-gap curve (the mean of log₁₀ max(gap, 10⁻¹⁵) over the
-//! updates, i.e. over rollouts), lower is better. A step size that diverges
-//! on any tuning seed (non-finite parameters or return, or a gap above
-//! [`DIVERGED_GAP`]) fails outright. Ties go to the smaller step.
+//! The score of a point is the median over the tuning seeds of log₁₀ of the
+//! final gap at the tuning budget (`--tune-rollouts`, default the 1000
+//! rollouts of `learn`, whose defaults this search sets); lower is better. A
+//! point that diverges on any tuning seed (non-finite parameters or return,
+//! or a gap above [`DIVERGED_GAP`]) fails outright. Ties go to the earlier σ
+//! of the grid, then the rule listed first, then the smaller size.
 //!
 //! # Outputs (into `--out DIR`)
 //! `results.csv`, `results.md` (also printed on stdout), `compare.mcap` (the
@@ -72,6 +77,10 @@ pub const DIVERGED_GAP: f64 = 1e6;
 pub const TUNING_SEED_BASE: u64 = 1000;
 /// Gap thresholds of the results table.
 pub const THRESHOLDS: [f64; 2] = [1e-2, 1e-3];
+/// Exploration σ values tried by the search when `--sigma` is not given (the
+/// paper tuned "all other settings" per algorithm, Section 5.1); the first is
+/// the untuned default.
+pub const SIGMA_GRID: [f64; 3] = [1.0, 0.3, 0.1];
 /// Floor of the gap inside the tuning score's logarithm.
 const SCORE_FLOOR: f64 = 1e-15;
 
@@ -117,7 +126,7 @@ pub struct CompareArgs {
     pub estimators: Vec<EstimatorKind>,
     /// Tuning seeds of the step-size grid search (seeds 1000..1000+N); 0
     /// skips the search and uses the built-in tuned table of `learn`.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 10)]
     pub tune_seeds: usize,
     /// Rollout budget of the tuning runs [default: 1000, the budget of `learn`,
     /// whose defaults this search sets]. The score is the final gap at it.
@@ -177,7 +186,7 @@ impl Outcome {
 fn run_settings(
     args: &CompareArgs,
     cfg: Config,
-    step_size: Option<f64>,
+    choice: Option<Choice>,
     seed: u64,
     budget: usize,
 ) -> Result<RunSettings> {
@@ -187,9 +196,10 @@ fn run_settings(
         estimator: Some(cfg.estimator.name().to_string()),
         batch: args.batch,
         rollouts: Some(budget),
-        sigma: args.sigma,
+        sigma: choice.map(|c| c.sigma).or(args.sigma),
         rho: args.rho,
-        step_size,
+        step: choice.map(|c| c.step),
+        step_size: choice.map(|c| c.step_size),
         seed: Some(seed),
         pegasus: Some(args.pegasus),
         fd_delta: args.fd_delta,
@@ -281,7 +291,7 @@ const MAX_EXTENSIONS: usize = 3;
 fn grid_limits(step: StepKind) -> (i32, i32) {
     match step {
         StepKind::Fixed => (-10, 2),
-        StepKind::Kl => (-3, 4),
+        StepKind::Kl => (-3, 6),
     }
 }
 
@@ -316,14 +326,24 @@ fn refine(best: f64) -> Vec<f64> {
         .collect()
 }
 
-/// A tuned step size with its score.
+/// A tuned exploration σ, step rule and size with its score.
 #[derive(Debug, Clone)]
 struct Tuned {
-    step: StepKind,
-    step_size: f64,
+    choice: Choice,
     score: f64,
-    /// Every grid point tried: (step size, score).
-    tried: Vec<(f64, f64)>,
+    /// Every grid point tried: (choice, score).
+    tried: Vec<(Choice, f64)>,
+}
+
+/// What the search chooses for a configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Choice {
+    /// Exploration σ.
+    sigma: f64,
+    /// Update rule.
+    step: StepKind,
+    /// α or ε.
+    step_size: f64,
 }
 
 /// Median of the tuning scores of one grid point (+∞ if any run diverged).
@@ -347,11 +367,15 @@ fn best_of(tried: &[(f64, f64)]) -> (f64, f64) {
     best
 }
 
-/// Evaluates grid points (configuration, step size) on the tuning seeds, in parallel.
+/// One line of the search: a configuration with one exploration σ and one
+/// of its step rules.
+type Arm = (Config, f64, StepKind);
+
+/// Evaluates grid points (arm, step size) on the tuning seeds, in parallel.
 fn evaluate_grid(
     args: &CompareArgs,
     tasks: &[(PolicyKind, TaskKind, BenchmarkTask)],
-    points: &[(Config, f64)],
+    points: &[(Arm, f64)],
     budget: usize,
     progress: &Progress,
 ) -> Result<Vec<f64>> {
@@ -361,9 +385,14 @@ fn evaluate_grid(
     let outcomes: Vec<Result<Outcome>> = jobs
         .par_iter()
         .map(|&(i, seed)| {
-            let (cfg, step) = points[i];
+            let ((cfg, sigma, step), step_size) = points[i];
             let task = task_of(tasks, cfg);
-            let settings = run_settings(args, cfg, Some(step), seed, budget)?;
+            let choice = Choice {
+                sigma,
+                step,
+                step_size,
+            };
+            let settings = run_settings(args, cfg, Some(choice), seed, budget)?;
             run_one(task, &settings, progress)
         })
         .collect();
@@ -382,7 +411,34 @@ fn task_of(tasks: &[(PolicyKind, TaskKind, BenchmarkTask)], cfg: Config) -> &Ben
         .expect("every configuration's task is built")
 }
 
-/// The two-stage grid search of every configuration.
+/// The exploration σ values the search tries: `--sigma` if given, else
+/// [`SIGMA_GRID`]; only the first for `fd`, whose rollouts do not explore
+/// (Section 5.1).
+fn sigma_grid(args: &CompareArgs, estimator: EstimatorKind) -> Vec<f64> {
+    match args.sigma {
+        Some(s) => vec![s],
+        None if estimator == EstimatorKind::Fd => SIGMA_GRID[..1].to_vec(),
+        None => SIGMA_GRID.to_vec(),
+    }
+}
+
+/// Every (configuration, σ, step rule) the search tries, in a fixed order.
+fn arms_of(args: &CompareArgs, configs: &[Config]) -> Vec<Arm> {
+    let mut arms = Vec::new();
+    for c in configs {
+        for sigma in sigma_grid(args, c.estimator) {
+            for &step in crate::settings::step_kinds(c.estimator) {
+                arms.push((*c, sigma, step));
+            }
+        }
+    }
+    arms
+}
+
+/// The two-stage grid search of every configuration, over each σ and each
+/// of its step rules; the best (σ, rule, size) wins (ties: the σ listed first
+/// in [`SIGMA_GRID`], then the rule listed first by
+/// [`crate::settings::step_kinds`], then the smaller size).
 fn tune(
     args: &CompareArgs,
     tasks: &[(PolicyKind, TaskKind, BenchmarkTask)],
@@ -390,22 +446,19 @@ fn tune(
     budget: usize,
     progress: &Progress,
 ) -> Result<Vec<Tuned>> {
-    let steps: Vec<StepKind> = configs
-        .iter()
-        .map(|c| crate::settings::step_kind(c.estimator))
-        .collect();
+    let arms = arms_of(args, configs);
     // Stage 1: decades.
     let mut points = Vec::new();
-    for (c, s) in configs.iter().zip(&steps) {
-        for x in coarse_grid(*s) {
-            points.push((*c, x));
+    for a in &arms {
+        for x in coarse_grid(a.2) {
+            points.push((*a, x));
         }
     }
     let scores = evaluate_grid(args, tasks, &points, budget, progress)?;
-    let mut tried: Vec<Vec<(f64, f64)>> = vec![Vec::new(); configs.len()];
-    let record = |tried: &mut Vec<Vec<(f64, f64)>>, points: &[(Config, f64)], scores: &[f64]| {
-        for ((c, x), s) in points.iter().zip(scores) {
-            let i = configs.iter().position(|d| d == c).unwrap_or(0);
+    let mut tried: Vec<Vec<(f64, f64)>> = vec![Vec::new(); arms.len()];
+    let record = |tried: &mut Vec<Vec<(f64, f64)>>, points: &[(Arm, f64)], scores: &[f64]| {
+        for ((a, x), s) in points.iter().zip(scores) {
+            let i = arms.iter().position(|b| b == a).unwrap_or(0);
             tried[i].push((*x, *s));
         }
     };
@@ -414,9 +467,9 @@ fn tune(
     // grid by one decade beyond that edge (within hard limits).
     for _ in 0..MAX_EXTENSIONS {
         let mut more = Vec::new();
-        for ((c, s), t) in configs.iter().zip(&steps).zip(&tried) {
-            if let Some(x) = extension(*s, t) {
-                more.push((*c, x));
+        for (a, t) in arms.iter().zip(&tried) {
+            if let Some(x) = extension(a.2, t) {
+                more.push((*a, x));
             }
         }
         if more.is_empty() {
@@ -427,29 +480,43 @@ fn tune(
     }
     // Stage 2: the half-decade neighbours of each best decade.
     let mut points2 = Vec::new();
-    for (c, t) in configs.iter().zip(&tried) {
+    for (a, t) in arms.iter().zip(&tried) {
         let (best, _) = best_of(t);
         for x in refine(best) {
-            points2.push((*c, x));
+            points2.push((*a, x));
         }
     }
     let scores2 = evaluate_grid(args, tasks, &points2, budget, progress)?;
     record(&mut tried, &points2, &scores2);
     Ok(configs
         .iter()
-        .zip(steps)
-        .zip(tried)
-        .map(|((_, step), mut tried)| {
-            tried.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let (step_size, score) = best_of(&tried);
-            Tuned {
-                step,
-                step_size,
-                score,
-                tried,
+        .map(|c| {
+            let mut out: Option<Tuned> = None;
+            let mut all = Vec::new();
+            for (a, t) in arms.iter().zip(&tried).filter(|(a, _)| a.0 == *c) {
+                let (step_size, score) = best_of(t);
+                let choice = |step_size| Choice {
+                    sigma: a.1,
+                    step: a.2,
+                    step_size,
+                };
+                let mut pts: Vec<(Choice, f64)> = t.iter().map(|&(x, s)| (choice(x), s)).collect();
+                pts.sort_by(|p, q| p.0.step_size.total_cmp(&q.0.step_size));
+                all.extend(pts);
+                if out.as_ref().is_none_or(|o| score < o.score) {
+                    out = Some(Tuned {
+                        choice: choice(step_size),
+                        score,
+                        tried: Vec::new(),
+                    });
+                }
             }
+            let mut out = out.expect("every configuration has a step rule");
+            out.tried = all;
+            Some(out)
         })
-        .collect())
+        .collect::<Option<Vec<_>>>()
+        .unwrap_or_default())
 }
 
 /// Quantile `q` of sorted values by linear interpolation; +∞ entries are
@@ -484,15 +551,14 @@ fn rollouts_to(o: &Outcome, threshold: f64) -> f64 {
 #[derive(Debug, Clone)]
 struct Row {
     cfg: Config,
-    step: StepKind,
-    step_size: f64,
+    choice: Choice,
     to: [f64; 2],
     final_gap: [f64; 3],
     diverged: usize,
     seeds: usize,
 }
 
-fn row_of(cfg: Config, step: StepKind, step_size: f64, outcomes: &[Outcome]) -> Row {
+fn row_of(cfg: Config, choice: Choice, outcomes: &[Outcome]) -> Row {
     let to = THRESHOLDS.map(|thr| {
         let mut v: Vec<f64> = outcomes.iter().map(|o| rollouts_to(o, thr)).collect();
         v.sort_by(f64::total_cmp);
@@ -502,8 +568,7 @@ fn row_of(cfg: Config, step: StepKind, step_size: f64, outcomes: &[Outcome]) -> 
     finals.sort_by(f64::total_cmp);
     Row {
         cfg,
-        step,
-        step_size,
+        choice,
         to,
         final_gap: [0.5, 0.25, 0.75].map(|q| quantile(&finals, q)),
         diverged: outcomes.iter().filter(|o| o.diverged).count(),
@@ -521,18 +586,19 @@ fn step_label(step: StepKind) -> &'static str {
 /// `results.csv`.
 fn results_csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "policy,task,estimator,step_rule,step_size,rollouts_to_gap_1e-2,rollouts_to_gap_1e-3,\
+        "policy,task,estimator,sigma,step_rule,step_size,rollouts_to_gap_1e-2,rollouts_to_gap_1e-3,\
          final_gap_median,final_gap_q25,final_gap_q75,diverged,seeds\n",
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{},{:?},{},{},{:e},{:e},{:e},{},{}",
+            "{},{},{},{:?},{},{:?},{},{},{:e},{:e},{:e},{},{}",
             r.cfg.policy,
             r.cfg.task,
             r.cfg.estimator,
-            step_label(r.step),
-            r.step_size,
+            r.choice.sigma,
+            step_label(r.choice.step),
+            r.choice.step_size,
             r.to[0],
             r.to[1],
             r.final_gap[0],
@@ -568,21 +634,22 @@ fn results_md(rows: &[Row], seeds: usize, budget: usize) -> String {
          (unreached counted as +∞) does not reach the gap.\n\n"
     );
     s.push_str(
-        "| policy | task | estimator | step size | rollouts to gap ≤ 1e-2 | rollouts to gap ≤ 1e-3 \
+        "| policy | task | estimator | σ | step size | rollouts to gap ≤ 1e-2 | rollouts to gap ≤ 1e-3 \
          | final gap (median) | final gap (IQR) | diverged |\n",
     );
-    s.push_str("|---|---|---|---|---:|---:|---:|---|---:|\n");
+    s.push_str("|---|---|---|---:|---|---:|---:|---:|---|---:|\n");
     for r in rows {
-        let step = match r.step {
-            StepKind::Fixed => format!("α = {:?}", r.step_size),
-            StepKind::Kl => format!("ε = {:?}", r.step_size),
+        let step = match r.choice.step {
+            StepKind::Fixed => format!("α = {:?}", r.choice.step_size),
+            StepKind::Kl => format!("ε = {:?}", r.choice.step_size),
         };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} – {} | {}/{} |",
+            "| {} | {} | {} | {:?} | {} | {} | {} | {} | {} – {} | {}/{} |",
             r.cfg.policy,
             r.cfg.task,
             r.cfg.estimator,
+            r.choice.sigma,
             step,
             fmt_rollouts(r.to[0]),
             fmt_rollouts(r.to[1]),
@@ -597,22 +664,29 @@ fn results_md(rows: &[Row], seeds: usize, budget: usize) -> String {
 }
 
 /// `tuning.rs`: the tuned table in the format of `crates/cli/src/tuning.rs`.
-fn tuning_rs(configs: &[Config], tuned: &[(StepKind, f64)], note: &str) -> String {
+fn tuning_rs(configs: &[Config], tuned: &[Choice], note: &str) -> String {
     let mut s = String::from(
-        "//! Step sizes chosen by `motorskill compare`'s grid search at the defaults\n\
-         //! (policy, task, estimator, step size). Regenerate with\n\
+        "//! Exploration σ, step rules and sizes chosen by `motorskill compare`'s grid\n\
+         //! search at the defaults (policy, task, estimator, σ, step rule, step\n\
+         //! size). Regenerate with\n\
          //! `motorskill compare --out DIR` and copy `DIR/tuning.rs` here.\n",
     );
     let _ = writeln!(s, "//!\n//! Generated by {note}.");
     s.push_str(
-        "\n/// (policy, task, estimator, step size): α for fixed steps, ε for KL steps.\n\
-         pub const TUNED: &[(&str, &str, &str, f64)] = &[\n",
+        "\n/// (policy, task, estimator, σ, step rule, step size): α for `fixed`\n\
+         /// steps, ε for `kl` steps.\n\
+         pub const TUNED: &[(&str, &str, &str, f64, &str, f64)] = &[\n",
     );
-    for (c, (_, x)) in configs.iter().zip(tuned) {
+    for (c, k) in configs.iter().zip(tuned) {
         let _ = writeln!(
             s,
-            "    (\"{}\", \"{}\", \"{}\", {:?}),",
-            c.policy, c.task, c.estimator, x
+            "    (\"{}\", \"{}\", \"{}\", {:?}, \"{}\", {:?}),",
+            c.policy,
+            c.task,
+            c.estimator,
+            k.sigma,
+            k.step.name(),
+            k.step_size
         );
     }
     s.push_str("];\n");
@@ -804,8 +878,8 @@ fn compare_into(
     let start = Instant::now();
     let eval_total = (configs.len() * args.seeds * args.rollouts) as u64;
     let mut tune_points = 0u64;
-    for c in configs {
-        tune_points += coarse_grid(crate::settings::step_kind(c.estimator)).len() as u64 + 2;
+    for (_, _, step) in arms_of(args, configs) {
+        tune_points += coarse_grid(step).len() as u64 + 2;
         // Grid extensions are not counted in advance; the bar may overrun a little.
     }
     let tune_total = tune_points * args.tune_seeds as u64 * tune_budget as u64;
@@ -821,8 +895,11 @@ fn compare_into(
             .map(|c| {
                 let t = crate::settings::tuned(c.policy, c.task, c.estimator);
                 Tuned {
-                    step: t.step,
-                    step_size: t.step_size,
+                    choice: Choice {
+                        sigma: args.sigma.unwrap_or(t.sigma),
+                        step: t.step,
+                        step_size: t.step_size,
+                    },
                     score: f64::NAN,
                     tried: Vec::new(),
                 }
@@ -840,7 +917,7 @@ fn compare_into(
         .par_iter()
         .map(|&(i, seed)| {
             let cfg = configs[i];
-            let settings = run_settings(args, cfg, Some(tuned[i].step_size), seed, args.rollouts)?;
+            let settings = run_settings(args, cfg, Some(tuned[i].choice), seed, args.rollouts)?;
             run_one(task_of(tasks, cfg), &settings, &progress)
         })
         .collect();
@@ -859,7 +936,7 @@ fn compare_into(
         .iter()
         .zip(&tuned)
         .zip(&per_cfg)
-        .map(|((c, t), o)| row_of(*c, t.step, t.step_size, o))
+        .map(|((c, t), o)| row_of(*c, t.choice, o))
         .collect();
 
     // Metadata: the whole comparison.
@@ -867,7 +944,7 @@ fn compare_into(
         .iter()
         .zip(&tuned)
         .map(|(c, t)| {
-            let s = run_settings(args, *c, Some(t.step_size), 0, args.rollouts)
+            let s = run_settings(args, *c, Some(t.choice), 0, args.rollouts)
                 .map(|s| serde_json::to_value(s).unwrap_or(Value::Null))
                 .unwrap_or(Value::Null);
             (c.name(), s)
@@ -879,8 +956,11 @@ fn compare_into(
         .map(|(c, t)| {
             json!({
                 "policy": c.policy, "task": c.task, "estimator": c.estimator.name(),
-                "step": t.step, "step_size": t.step_size, "score": t.score,
-                "grid": t.tried.iter().map(|(x, s)| json!([x, s])).collect::<Vec<_>>(),
+                "sigma": t.choice.sigma, "step": t.choice.step,
+                "step_size": t.choice.step_size, "score": t.score,
+                "grid": t.tried.iter()
+                    .map(|(k, s)| json!([k.sigma, k.step, k.step_size, s]))
+                    .collect::<Vec<_>>(),
             })
         })
         .collect();
@@ -923,10 +1003,7 @@ fn compare_into(
             "tuning.rs",
             tuning_rs(
                 configs,
-                &tuned
-                    .iter()
-                    .map(|t| (t.step, t.step_size))
-                    .collect::<Vec<_>>(),
+                &tuned.iter().map(|t| t.choice).collect::<Vec<_>>(),
                 &format!(
                     "`motorskill compare` ({} tuning seeds from {TUNING_SEED_BASE}, {tune_budget} rollouts each)",
                     args.tune_seeds

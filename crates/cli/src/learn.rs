@@ -38,14 +38,16 @@ pub struct LearnArgs {
     /// Rollout budget: total learning rollouts [default: 1000].
     #[arg(long)]
     pub rollouts: Option<usize>,
-    /// Exploration standard deviation σ on the accelerations [default: 1].
+    /// Exploration standard deviation σ on the accelerations [default: tuned by
+    /// compare].
     #[arg(long)]
     pub sigma: Option<f64>,
     /// Exploration correlation ρ ∈ [0, 1) between steps [default: 0, white].
     #[arg(long)]
     pub rho: Option<f64>,
-    /// Update rule: fixed (Δθ = α g) or kl (½ΔθᵀFΔθ = ε, Eq. 35)
-    /// [default: kl for enac/enac-tv, fixed otherwise].
+    /// Update rule: fixed (Δθ = α g; for enac/enac-tv θ ← θ + αw) or kl
+    /// (½ΔθᵀFΔθ = ε, Eq. 35; natural estimators only) [default: tuned by
+    /// compare].
     #[arg(long, value_enum)]
     pub step: Option<StepKind>,
     /// Learning rate α (fixed) or KL bound ε (kl) [default: tuned by compare].

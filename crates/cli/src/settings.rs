@@ -21,6 +21,22 @@ pub enum StepKind {
     Kl,
 }
 
+impl StepKind {
+    /// The name used on the command line, in TOML files and in `tuning.rs`.
+    pub fn name(self) -> &'static str {
+        match self {
+            StepKind::Fixed => "fixed",
+            StepKind::Kl => "kl",
+        }
+    }
+
+    fn from_name(name: &str) -> Option<Self> {
+        [StepKind::Fixed, StepKind::Kl]
+            .into_iter()
+            .find(|k| k.name() == name)
+    }
+}
+
 /// Every option of a learning run, fully resolved.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -116,13 +132,16 @@ impl PartialSettings {
 /// by the grid search of `motorskill compare` (see BENCHMARKS.md).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tuning {
+    /// Exploration σ.
+    pub sigma: f64,
     /// Update rule.
     pub step: StepKind,
     /// Its size.
     pub step_size: f64,
 }
 
-/// Exploration σ per representation (SPEC leaves it open).
+/// Exploration σ per representation where the tuned table has no entry
+/// (SPEC leaves it open).
 pub fn default_sigma(policy: PolicyKind) -> f64 {
     match policy {
         PolicyKind::Dmp => 1.0,
@@ -139,27 +158,43 @@ pub fn default_fd_delta(policy: PolicyKind) -> f64 {
     }
 }
 
-/// The step rule an estimator uses: natural estimators a KL-bounded step
-/// (Eq. 35), vanilla ones and fd a fixed learning rate (Table 1).
+/// The step rule an estimator uses when the tuned table has no entry:
+/// natural estimators a KL-bounded step (Eq. 35), vanilla ones and fd a
+/// fixed learning rate (Table 1).
 pub fn step_kind(estimator: EstimatorKind) -> StepKind {
+    step_kinds(estimator)[0]
+}
+
+/// The step rules `motorskill compare` tunes an estimator with, the default
+/// first. Natural gradients may take either the KL-bounded step of Eq. 35 or
+/// a fixed learning rate θ ← θ + αw (Section 3.3: "it can be replaced by a
+/// constant learning rate"; Table 5); vanilla gradients and fd take a fixed
+/// learning rate (Table 1).
+pub fn step_kinds(estimator: EstimatorKind) -> &'static [StepKind] {
     if estimator.is_natural() {
-        StepKind::Kl
+        &[StepKind::Kl, StepKind::Fixed]
     } else {
-        StepKind::Fixed
+        &[StepKind::Fixed]
     }
 }
 
-/// Tuned step sizes (from `motorskill compare`'s grid search at defaults).
+/// Tuned σ, step rule and size (from `motorskill compare`'s grid search at defaults).
 pub fn tuned(policy: PolicyKind, task: TaskKind, estimator: EstimatorKind) -> Tuning {
-    let step_size = crate::tuning::TUNED
+    crate::tuning::TUNED
         .iter()
-        .find(|(p, t, e, _)| *p == policy.name() && *t == task.name() && *e == estimator.name())
-        .map(|r| r.3)
-        .unwrap_or(if estimator.is_natural() { 1.0 } else { 1e-3 });
-    Tuning {
-        step: step_kind(estimator),
-        step_size,
-    }
+        .find(|(p, t, e, ..)| *p == policy.name() && *t == task.name() && *e == estimator.name())
+        .and_then(|&(_, _, _, sigma, k, step_size)| {
+            Some(Tuning {
+                sigma,
+                step: StepKind::from_name(k)?,
+                step_size,
+            })
+        })
+        .unwrap_or(Tuning {
+            sigma: default_sigma(policy),
+            step: step_kind(estimator),
+            step_size: if estimator.is_natural() { 1.0 } else { 1e-3 },
+        })
 }
 
 /// Default rollouts per update.
@@ -176,13 +211,25 @@ impl RunSettings {
         let estimator = p.estimator.clone().unwrap_or_else(|| "enac".into());
         let kind: EstimatorKind = estimator.parse()?;
         let tuning = tuned(policy, task, kind);
+        if let Some(step) = p.step
+            && step != tuning.step
+            && step_kinds(kind).contains(&step)
+            && p.step_size.is_none()
+        {
+            bail!(
+                "step {} needs a step-size: the tuned default {} for {policy} {task} {estimator} is for the {} rule",
+                step.name(),
+                tuning.step_size,
+                tuning.step.name()
+            );
+        }
         let s = RunSettings {
             policy,
             task,
             estimator,
             batch: p.batch.unwrap_or(DEFAULT_BATCH),
             rollouts: p.rollouts.unwrap_or(DEFAULT_ROLLOUTS),
-            sigma: p.sigma.unwrap_or(default_sigma(policy)),
+            sigma: p.sigma.unwrap_or(tuning.sigma),
             rho: p.rho.unwrap_or(0.0),
             step: p.step.unwrap_or(tuning.step),
             step_size: p.step_size.unwrap_or(tuning.step_size),
@@ -237,5 +284,64 @@ impl RunSettings {
                 Regularization::None
             },
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tuned_table_covers_every_default_configuration() {
+        for policy in [PolicyKind::Dmp, PolicyKind::Spline] {
+            for task in [TaskKind::Reach, TaskKind::Via] {
+                for e in ["fd", "reinforce", "gpomdp", "enac", "enac-tv"] {
+                    let kind: EstimatorKind = e.parse().unwrap();
+                    assert!(
+                        crate::tuning::TUNED.iter().any(|r| r.0 == policy.name()
+                            && r.1 == task.name()
+                            && r.2 == e
+                            && StepKind::from_name(r.4).is_some()
+                            && step_kinds(kind).contains(&StepKind::from_name(r.4).unwrap())
+                            && r.3 > 0.0
+                            && r.5 > 0.0),
+                        "{policy} {task} {e}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn resolve_takes_the_tuned_sigma_and_rule() {
+        let t = tuned(PolicyKind::Dmp, TaskKind::Reach, EstimatorKind::Enac);
+        let s = RunSettings::resolve(&PartialSettings::default()).unwrap();
+        assert_eq!(
+            (s.sigma, s.step, s.step_size),
+            (t.sigma, t.step, t.step_size)
+        );
+    }
+
+    #[test]
+    fn the_other_rule_needs_its_own_step_size() {
+        let t = tuned(PolicyKind::Dmp, TaskKind::Reach, EstimatorKind::Enac);
+        let other = if t.step == StepKind::Kl {
+            StepKind::Fixed
+        } else {
+            StepKind::Kl
+        };
+        let p = PartialSettings {
+            step: Some(other),
+            ..Default::default()
+        };
+        let err = RunSettings::resolve(&p).unwrap_err().to_string();
+        assert!(err.contains("needs a step-size"), "{err}");
+        let p = PartialSettings {
+            step: Some(other),
+            step_size: Some(0.5),
+            ..Default::default()
+        };
+        let s = RunSettings::resolve(&p).unwrap();
+        assert_eq!((s.step, s.step_size), (other, 0.5));
     }
 }

@@ -2,11 +2,9 @@
 
 use std::path::Path;
 
-use assert_cmd::Command;
+mod common;
 
-fn motorskill() -> Command {
-    Command::cargo_bin("motorskill").unwrap()
-}
+use common::{fails_with, motorskill};
 
 /// A small, fast comparison: one panel, two seeds, a short budget.
 const SMALL: &[&str] = &[
@@ -40,15 +38,6 @@ fn run_small(out: &Path, extra: &[&str]) -> std::process::Output {
     out
 }
 
-fn fails_with(args: &[&str], needle: &str) {
-    let out = motorskill().args(args).output().unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.starts_with("error: "), "stderr: {err}");
-    assert!(err.contains(needle), "stderr {err:?} lacks {needle:?}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-}
-
 #[test]
 fn small_compare_writes_every_output() {
     let dir = tempfile::tempdir().unwrap();
@@ -77,30 +66,35 @@ fn small_compare_writes_every_output() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "policy,task,estimator,step_rule,step_size,rollouts_to_gap_1e-2,rollouts_to_gap_1e-3,\
+        "policy,task,estimator,sigma,step_rule,step_size,rollouts_to_gap_1e-2,rollouts_to_gap_1e-3,\
          final_gap_median,final_gap_q25,final_gap_q75,diverged,seeds"
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     let estimators: Vec<&str> = rows.iter().map(|r| r[2]).collect();
     assert_eq!(estimators, ["fd", "reinforce", "gpomdp", "enac", "enac-tv"]);
     for r in &rows {
-        assert_eq!(r.len(), 12);
-        assert_eq!((r[0], r[1], r[11]), ("dmp", "reach", "2"));
-        let rule = if r[2].starts_with("enac") {
-            "epsilon"
+        assert_eq!(r.len(), 13);
+        assert_eq!((r[0], r[1], r[12]), ("dmp", "reach", "2"));
+        let sigma: f64 = r[3].parse().unwrap();
+        if r[2] == "fd" {
+            assert_eq!(sigma, 1.0, "fd does not explore: σ is not searched");
         } else {
-            "alpha"
-        };
-        assert_eq!(r[3], rule);
-        let step: f64 = r[4].parse().unwrap();
+            assert!([1.0, 0.3, 0.1].contains(&sigma), "{r:?}");
+        }
+        if r[2].starts_with("enac") {
+            assert!(["alpha", "epsilon"].contains(&r[4]), "{r:?}");
+        } else {
+            assert_eq!(r[4], "alpha");
+        }
+        let step: f64 = r[5].parse().unwrap();
         assert!(step > 0.0);
         let (q25, med, q75): (f64, f64, f64) = (
-            r[8].parse().unwrap(),
-            r[7].parse().unwrap(),
             r[9].parse().unwrap(),
+            r[8].parse().unwrap(),
+            r[10].parse().unwrap(),
         );
         assert!(q25 <= med && med <= q75, "{r:?}");
-        let diverged: usize = r[10].parse().unwrap();
+        let diverged: usize = r[11].parse().unwrap();
         assert!(diverged <= 2);
         if diverged == 0 {
             // 300 rollouts with a tuned step improve on θ0.
@@ -111,15 +105,19 @@ fn small_compare_writes_every_output() {
     // The markdown table is printed and written.
     let md = std::fs::read_to_string(out_dir.join("results.md")).unwrap();
     assert_eq!(String::from_utf8_lossy(&out.stdout), md);
-    assert!(md.contains("| dmp | reach | enac | ε = "));
+    assert!(md.contains("| dmp | reach | enac | "));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("rollouts/s"), "{stderr}");
 
     // tuning.rs has one row per configuration, with the CSV's step sizes.
     let tuning = std::fs::read_to_string(out_dir.join("tuning.rs")).unwrap();
-    assert!(tuning.contains("pub const TUNED: &[(&str, &str, &str, f64)] = &["));
+    assert!(tuning.contains("pub const TUNED: &[(&str, &str, &str, f64, &str, f64)] = &["));
     for r in &rows {
-        let row = format!("(\"dmp\", \"reach\", \"{}\", {}),", r[2], r[4]);
+        let rule = if r[4] == "alpha" { "fixed" } else { "kl" };
+        let row = format!(
+            "(\"dmp\", \"reach\", \"{}\", {}, \"{rule}\", {}),",
+            r[2], r[3], r[5]
+        );
         assert!(tuning.contains(&row), "{row} not in {tuning}");
     }
     // No staging directory or temporary file is left.

@@ -2,16 +2,14 @@
 
 use std::path::PathBuf;
 
-use assert_cmd::Command;
+mod common;
+
+use common::{fails_with, json_out, motorskill};
 
 fn write(dir: &tempfile::TempDir, name: &str, text: &str) -> PathBuf {
     let path = dir.path().join(name);
     std::fs::write(&path, text).unwrap();
     path
-}
-
-fn motorskill() -> Command {
-    Command::cargo_bin("motorskill").unwrap()
 }
 
 /// Three rollouts, K = 1, S = 1, returns exactly R = 2 T + 5.
@@ -20,30 +18,6 @@ const LINEAR: &str = r#"{"rollouts": [
   {"scores": [[0.5]], "rewards": [6.0]},
   {"scores": [[2.0]], "rewards": [9.0]}
 ]}"#;
-
-fn json_out(args: &[&str]) -> serde_json::Value {
-    let out = motorskill().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
-
-fn fails_with(args: &[&str], needle: &str) {
-    let out = motorskill().args(args).output().unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "stdout: {}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.starts_with("error: "), "stderr: {err}");
-    assert!(err.contains(needle), "stderr {err:?} lacks {needle:?}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-}
 
 #[test]
 fn enac_json_recovers_the_linear_return() {

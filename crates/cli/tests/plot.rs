@@ -2,21 +2,10 @@
 
 use std::path::Path;
 
-use assert_cmd::Command;
+mod common;
+
+use common::{fails_with, motorskill};
 use motorskill_cli::mcaplog::{IterationRecord, RunLog, TrajectoryRecord};
-
-fn motorskill() -> Command {
-    Command::cargo_bin("motorskill").unwrap()
-}
-
-fn fails_with(args: &[&str], needle: &str) {
-    let out = motorskill().args(args).output().unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.starts_with("error: "), "stderr: {err}");
-    assert!(err.contains(needle), "stderr {err:?} lacks {needle:?}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-}
 
 fn files(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)

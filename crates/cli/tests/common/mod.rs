@@ -29,6 +29,7 @@ pub fn fails_with(args: &[&str], needle: &str) {
         "{args:?} should fail with exit code 2"
     );
     let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("error: "), "{args:?}: stderr {err:?}");
     assert!(
         err.contains(needle),
         "{args:?}: stderr {err:?} lacks {needle:?}"
