@@ -62,6 +62,10 @@ pub struct TballArgs {
     /// Physics time step in seconds (at most 1/240).
     #[arg(long)]
     pub physics_dt: Option<f64>,
+    /// Rapier solver iterations per physics step (rapier's substeps; accuracy
+    /// against speed) [default: 4].
+    #[arg(long)]
+    pub solver_iterations: Option<usize>,
     /// Write an MCAP log: learning channels, and the best swing as a Foxglove 3-D scene.
     #[arg(long)]
     pub log: Option<PathBuf>,
@@ -102,6 +106,9 @@ pub fn build_sim(args: &TballArgs) -> Result<TballSim> {
     let mut config = TballConfig::default();
     if let Some(dt) = args.physics_dt {
         config.physics_dt = dt;
+    }
+    if let Some(n) = args.solver_iterations {
+        config.solver_iterations = n;
     }
     let sim = match &args.urdf {
         Some(path) => TballSim::from_urdf_file(path, config)?,
@@ -161,6 +168,7 @@ pub fn run(args: &TballArgs) -> Result<()> {
             "estimator": "enac (block-diagonal Fisher, one block per DOF)",
             "urdf": args.urdf.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "bundled robots/arm7.urdf".into()),
             "physics_dt": task.sim().config().physics_dt,
+            "solver_iterations": task.sim().config().solver_iterations,
             "policy_dt": task.sim().config().policy_dt,
         }
     });

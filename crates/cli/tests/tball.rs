@@ -87,8 +87,42 @@ fn bad_tball_input() {
     fails_with(&["tball", "--rollouts", "0"], "rollouts");
     fails_with(&["tball", "--batch", "5"], "needs at least 11");
     fails_with(&["tball", "--sigma", "0"], "sigma");
+    fails_with(&["tball", "--solver-iterations", "0"], "solver_iterations");
     fails_with(
         &["tball", "--log", &format!("{}/no/dir/t.mcap", d.display())],
         "cannot create log",
+    );
+}
+
+/// The headline run, `tball --rollouts 300 --seed 0 --json`: the
+/// learned swing sends the ball at least 5 m, clearly further than the
+/// imitated one, and the summary is the same for 1 and 2 worker threads.
+#[test]
+fn headline_run_reaches_five_metres_for_any_thread_count() {
+    let run = |threads: &str| {
+        let out = motorskill()
+            .args(["tball", "--rollouts", "300", "--seed", "0", "--json"])
+            .args(["--threads", threads])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v.as_object_mut().unwrap().remove("elapsed_s");
+        v
+    };
+    let one = run("1");
+    let two = run("2");
+    assert_eq!(one, two, "summary depends on the thread count");
+    let imitation = one["imitation_distance"].as_f64().unwrap();
+    let learned = one["final_distance"].as_f64().unwrap();
+    assert_eq!(one["rollouts"], 300);
+    assert!(learned >= 5.0, "final distance {learned} m < 5 m");
+    assert!(
+        imitation < learned - 1.0,
+        "imitation {imitation} m not clearly below {learned} m"
     );
 }
