@@ -220,6 +220,8 @@ pub fn run(args: &TballArgs) -> Result<()> {
     };
     summary["imitation_distance"] = serde_json::json!(imitation.episode.distance);
     summary["imitation_hit"] = serde_json::json!(imitation.episode.hit);
+    summary["imitation_tracking_rms"] = serde_json::json!(imitation.episode.tracking_rms);
+    summary["imitation_tracking_max"] = serde_json::json!(imitation.episode.tracking_max);
     summary["elapsed_s"] = serde_json::json!(elapsed);
     if args.json {
         println!("{summary}");
@@ -320,6 +322,7 @@ fn run_seed(
         "iterations": result.iterations,
         "steps": result.steps,
         "tracking_rms": final_swing.episode.tracking_rms,
+        "tracking_max": final_swing.episode.tracking_max,
         "interrupted": result.stopped,
         "distance_curve": best.curve.iter().map(|(r, d)| serde_json::json!([r, d])).collect::<Vec<_>>(),
         "theta": result.theta,
