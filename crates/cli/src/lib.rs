@@ -15,3 +15,41 @@ pub mod rollout;
 pub mod settings;
 pub mod tball_cmd;
 pub mod tuning;
+
+/// An error and its causes as one line, `outer: cause: …`. A cause whose
+/// text is already part of the line (library errors often print their source
+/// in their own message) is not repeated, and line breaks become spaces.
+pub fn error_line(err: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        let text = text.split_whitespace().collect::<Vec<_>>().join(" ");
+        if text.is_empty() || line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::error_line;
+
+    #[test]
+    fn error_line_does_not_repeat_causes() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        #[derive(Debug, thiserror::Error)]
+        #[error("cannot read f: {source}")]
+        struct E {
+            source: std::io::Error,
+        }
+        let err = anyhow::Error::new(E { source: io }).context("reading f");
+        assert_eq!(error_line(&err), "reading f: cannot read f: no such file");
+        let two = anyhow::anyhow!("first\nsecond").context("outer");
+        assert_eq!(error_line(&two), "outer: first second");
+    }
+}

@@ -78,6 +78,12 @@ fn bad_tball_input() {
         &["tball", "--urdf", &format!("{}/missing.urdf", d.display())],
         "cannot read URDF",
     );
+    let missing = motorskill()
+        .args(["tball", "--urdf", &format!("{}/missing.urdf", d.display())])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&missing.stderr);
+    assert_eq!(err.matches("os error").count(), 1, "reason repeated: {err}");
     fails_with(&["tball", "--urdf", &truncated], "URDF");
     fails_with(&["tball", "--urdf", &six], "revolute");
     fails_with(&["tball", "--urdf", &nobat], "bat");
