@@ -19,7 +19,6 @@ use crate::EstimatorError;
 ///
 /// and, summed over the rollouts pushed so far (so that an estimate costs
 /// O(S·K + K²) instead of O(M·S·K²)):
-/// - the Table 6 Fisher sum F = Σ_m Σ_k c_k ψ_kᵀ (K×K, line 4),
 /// - the eligibilities φ_k = Σ_m c_k (Table 6 line 6) and the per-step sums
 ///   Σ_m c_k a_k r_k, Σ_m c_k², Σ_m c_k² a_k r_k (elementwise; Table 4
 ///   lines 4 and 6),
@@ -61,8 +60,6 @@ pub struct RolloutBatch {
 /// Sums over the rollouts of a batch, updated by every successful push.
 #[derive(Debug, Clone, PartialEq, Default)]
 struct Totals {
-    /// Σ_m Σ_k c_k ψ_kᵀ, K×K column-major.
-    tv_fisher: Vec<f64>,
     /// Σ_m c_k, S×K row-major.
     cum: Vec<f64>,
     /// Σ_m c_k a_k r_k, S×K row-major.
@@ -78,7 +75,6 @@ struct Totals {
 impl Totals {
     fn zeroed(&mut self, k: usize, s: usize) {
         for (v, len) in [
-            (&mut self.tv_fisher, k * k),
             (&mut self.cum, s * k),
             (&mut self.cum_ar, s * k),
             (&mut self.cum_sq, s * k),
@@ -91,7 +87,6 @@ impl Totals {
     }
 
     fn clear(&mut self) {
-        self.tv_fisher.clear();
         self.cum.clear();
         self.cum_ar.clear();
         self.cum_sq.clear();
@@ -222,7 +217,6 @@ impl RolloutBatch {
         if self.totals.ar.len() != s {
             self.totals.zeroed(k, s);
         }
-        let base = self.cumulative.len();
         self.cumulative.reserve(s * k);
         self.weighted_rewards.reserve(s);
         let t = &mut *self.totals;
@@ -247,17 +241,6 @@ impl RolloutBatch {
             }
             self.cumulative.extend_from_slice(&c);
         }
-        // Σ_k c_k ψ_kᵀ of this rollout, added to the batch's sum.
-        crate::linalg::gemm_abt(
-            &mut t.tv_fisher,
-            k,
-            k,
-            s,
-            &self.cumulative[base..],
-            scores,
-            k,
-            true,
-        );
         self.scores.extend_from_slice(scores);
         self.rewards.extend_from_slice(rewards);
         match weights {
@@ -417,8 +400,25 @@ impl RolloutBatch {
     }
 
     /// Σ_m Σ_k c_k ψ_kᵀ over the batch (Table 6 line 4), K×K column-major.
-    pub(crate) fn tv_fisher_sum(&self) -> &[f64] {
-        &self.totals.tv_fisher
+    /// Computed on demand (K²·S per rollout), as only `enac-tv` needs it;
+    /// rollout by rollout in push order.
+    pub(crate) fn tv_fisher_sum(&self) -> Vec<f64> {
+        let (k, s) = (self.num_params, self.num_steps);
+        let mut f = vec![0.0; k * k];
+        for m in 0..self.len {
+            let rows = m * s * k..(m + 1) * s * k;
+            crate::linalg::gemm_abt(
+                &mut f,
+                k,
+                k,
+                s,
+                &self.cumulative[rows.clone()],
+                &self.scores[rows],
+                k,
+                true,
+            );
+        }
+        f
     }
 
     /// Σ_m c_k over the batch (the φ_k of Table 6 line 6), S×K row-major.

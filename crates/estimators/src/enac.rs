@@ -389,6 +389,7 @@ struct Table6 {
 
 fn table6(
     batch: &RolloutBatch,
+    full: &[f64],
     off: usize,
     n: usize,
     reg: &Regularization,
@@ -398,9 +399,8 @@ fn table6(
     const G_NAME: &str = "M·F − ΦΦᵀ (Table 6 line 7)";
     let (k, s, m) = (batch.num_params(), batch.num_steps(), batch.len());
     let mf = m as f64;
-    // All four sums are kept by the batch, accumulated at push time.
-    // Line 4: F = Σ_m Σ_k c_k ψ_kᵀ (this block of the K×K sum).
-    let full = batch.tv_fisher_sum();
+    // The other sums are kept by the batch, accumulated at push time.
+    // Line 4: F = Σ_m Σ_k c_k ψ_kᵀ (this block of the K×K sum `full`).
     let mut f = vec![0.0; n * n];
     for (j, col) in f.chunks_exact_mut(n).enumerate() {
         let src = (off + j) * k + off;
@@ -534,9 +534,10 @@ fn table6(
 /// F = Σ Σ_k c_k ψ_kᵀ (not symmetric: LU with partial pivoting),
 /// g = Σ Σ_k c_k a_k r_k, Φ = [φ_0 … φ_H], φ_h = Σ c_h, r̄_h = Σ a_h r_h;
 /// b = Q(r̄ − ΦᵀF⁻¹g), Q = M⁻¹(I + Φᵀ(M F − ΦΦᵀ)⁻¹Φ), w = F⁻¹(g − Φ b).
-/// The S×S matrix Q is never formed; it is applied to vectors. F, Φ, g and
-/// r̄ are sums the [`RolloutBatch`] accumulates at push time, so an estimate
-/// costs O(S·K² + K³), independent of M.
+/// The S×S matrix Q is never formed; it is applied to vectors. Φ, g and r̄
+/// are sums the [`RolloutBatch`] accumulates at push time; F is summed when
+/// the estimate asks for it (only this estimator needs it), so an estimate
+/// costs O(M·S·K² + K³).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnacTv {
     regularization: Regularization,
@@ -616,9 +617,17 @@ impl GradientEstimator for EnacTv {
         let mut j0 = 0.0;
         let mut cond: Option<Cond1> = None;
         let mut off = 0;
+        let full = batch.tv_fisher_sum();
         for &n in &blocks {
             check_rollouts("enac-tv", &self.regularization, m, n)?;
-            let sol = table6(batch, off, n, &self.regularization, self.max_condition)?;
+            let sol = table6(
+                batch,
+                &full,
+                off,
+                n,
+                &self.regularization,
+                self.max_condition,
+            )?;
             gradient.extend_from_slice(&sol.w);
             j0 += sol.b.iter().sum::<f64>();
             baselines.extend_from_slice(&sol.b);
