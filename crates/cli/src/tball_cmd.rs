@@ -26,6 +26,7 @@ use crate::learn::{
     InterruptObserver, LogObserver, ProgressObserver, init_threads, interrupt_flag,
 };
 use crate::mcaplog::{JointStateRecord, RunLog};
+use crate::settings::StepKind;
 
 /// Arguments of `motorskill tball`.
 #[derive(Debug, Args)]
@@ -39,7 +40,10 @@ pub struct TballArgs {
     /// Exploration σ on the joint accelerations (rad/s²), one shared draw for all joints.
     #[arg(long, default_value_t = 10.0)]
     pub sigma: f64,
-    /// KL bound ε of each natural-gradient step (Eq. 35).
+    /// Update rule: kl (½ΔθᵀFΔθ = ε, Eq. 35) or fixed (θ ← θ + αw, Table 5).
+    #[arg(long, value_enum, default_value_t = StepKind::Kl)]
+    pub step: StepKind,
+    /// KL bound ε (kl) or learning rate α (fixed) of each natural-gradient step.
     #[arg(long, default_value_t = 0.5)]
     pub step_size: f64,
     /// Seed of every random stream (the first seed with --seeds).
@@ -151,8 +155,13 @@ pub fn run(args: &TballArgs) -> Result<()> {
         rollouts_per_update: args.batch,
         budget: args.rollouts,
         exploration,
-        step: StepRule::NaturalKl {
-            epsilon: args.step_size,
+        step: match args.step {
+            StepKind::Kl => StepRule::NaturalKl {
+                epsilon: args.step_size,
+            },
+            StepKind::Fixed => StepRule::Fixed {
+                alpha: args.step_size,
+            },
         },
         seed: args.seed,
         pegasus: false,
@@ -164,7 +173,7 @@ pub fn run(args: &TballArgs) -> Result<()> {
         "command": "tball",
         "settings": {
             "rollouts": args.rollouts, "batch": args.batch, "sigma": args.sigma,
-            "step": "kl", "step_size": args.step_size, "seed": args.seed, "seeds": args.seeds,
+            "step": args.step.name(), "step_size": args.step_size, "seed": args.seed, "seeds": args.seeds,
             "estimator": "enac (block-diagonal Fisher, one block per DOF)",
             "urdf": args.urdf.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "bundled robots/arm7.urdf".into()),
             "physics_dt": task.sim().config().physics_dt,
