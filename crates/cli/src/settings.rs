@@ -167,7 +167,7 @@ pub fn step_kind(estimator: EstimatorKind) -> StepKind {
 
 /// The step rules `motorskill compare` tunes an estimator with, the default
 /// first. Natural gradients may take either the KL-bounded step of Eq. 35 or
-/// a fixed learning rate θ ← θ + αw (Section 3.3: "it can be replaced by a
+/// a fixed learning rate θ ← θ + αw (Section 4.1: "it can be replaced by a
 /// constant learning rate"; Table 5); vanilla gradients and fd take a fixed
 /// learning rate (Table 1).
 pub fn step_kinds(estimator: EstimatorKind) -> &'static [StepKind] {
