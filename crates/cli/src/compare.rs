@@ -513,10 +513,9 @@ fn tune(
             }
             let mut out = out.expect("every configuration has a step rule");
             out.tried = all;
-            Some(out)
+            out
         })
-        .collect::<Option<Vec<_>>>()
-        .unwrap_or_default())
+        .collect())
 }
 
 /// Quantile `q` of sorted values by linear interpolation; +∞ entries are
