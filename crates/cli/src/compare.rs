@@ -99,7 +99,8 @@ pub struct CompareArgs {
     /// Rollouts per update M (default: as `learn`).
     #[arg(long)]
     pub batch: Option<usize>,
-    /// Exploration σ on the accelerations (default: as `learn`).
+    /// Exploration σ on the accelerations [default: the tuning searches 1,
+    /// 0.3 and 0.1 per estimator; with --tune-seeds 0, the tuned table].
     #[arg(long)]
     pub sigma: Option<f64>,
     /// Exploration correlation ρ ∈ [0, 1) (default 0, white noise).
