@@ -66,8 +66,84 @@ fn regression(batch: &RolloutBatch, ridge: f64) -> (Vec<f64>, f64) {
     (w, rhs[(k, 0)])
 }
 
+/// Fixed-seed proptest settings: the same cases on every run and machine
+/// (a failure is reproducible from the test alone; nothing is persisted).
+fn config(cases: u32) -> ProptestConfig {
+    ProptestConfig {
+        cases,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2008),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
+}
+
+/// `diff` is a rounding error of terms of size `scale`, or small against `norm`.
+fn close(diff: f64, norm: f64, scale: f64) -> bool {
+    diff <= 1e-10 * norm || diff <= 1e-12 * scale
+}
+
+/// PGT and G(PO)MDP agree on a batch (Eq. 24), up to rounding of the summed terms.
+fn check_pgt_equals_gpomdp(
+    k: usize,
+    s: usize,
+    m: usize,
+    seed: u64,
+    weighted: bool,
+) -> Result<(), String> {
+    let batch = random_batch(k, s, m, seed, weighted);
+    // Scale of the summed terms, ⟨Σ_l ‖c_l‖ |a_l r_l|⟩: the gradient itself
+    // can cancel to zero (M = 1 with the optimal baseline).
+    let scale: f64 = (0..m)
+        .map(|r| {
+            let c = batch.cumulative_scores(r);
+            let ar = batch.weighted_rewards(r);
+            (0..s)
+                .map(|l| {
+                    c[l * k..(l + 1) * k]
+                        .iter()
+                        .map(|v| v * v)
+                        .sum::<f64>()
+                        .sqrt()
+                        * ar[l].abs()
+                })
+                .sum::<f64>()
+        })
+        .sum::<f64>()
+        / m as f64;
+    for baseline in [VanillaBaseline::Optimal, VanillaBaseline::None] {
+        let g = Gpomdp::new().baseline(baseline).estimate(&batch).unwrap();
+        let p = Gpomdp::new()
+            .baseline(baseline)
+            .form(GpomdpForm::PolicyGradientTheorem)
+            .estimate(&batch)
+            .unwrap();
+        let diff: f64 = p
+            .gradient
+            .iter()
+            .zip(&g.gradient)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let norm: f64 = g.gradient.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !close(diff, norm, scale) {
+            return Err(format!(
+                "{:?} vs {:?} (scale {scale})",
+                p.gradient, g.gradient
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A case a random-seeded run once found: M = 1 with the optimal baseline
+/// cancels the gradient to ~1e-16, so only the rounding bound applies.
+#[test]
+fn pgt_equals_gpomdp_when_the_gradient_cancels() {
+    check_pgt_equals_gpomdp(2, 11, 1, 3415932039174440643, true).unwrap();
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(config(64))]
 
     #[test]
     fn enac_equals_the_regression_of_eq45(k in 1usize..6, s in 1usize..6, extra in 0usize..20, seed in any::<u64>(), weighted in any::<bool>()) {
@@ -96,24 +172,8 @@ proptest! {
 
     #[test]
     fn pgt_equals_gpomdp(k in 1usize..6, s in 1usize..12, m in 1usize..12, seed in any::<u64>(), weighted in any::<bool>()) {
-        let batch = random_batch(k, s, m, seed, weighted);
-        // Scale of the summed terms, ⟨Σ_l ‖c_l‖ |a_l r_l|⟩: the gradient itself
-        // can cancel to zero (M = 1 with the optimal baseline).
-        let scale: f64 = (0..m)
-            .map(|r| {
-                let c = batch.cumulative_scores(r);
-                let ar = batch.weighted_rewards(r);
-                (0..s).map(|l| c[l * k..(l + 1) * k].iter().map(|v| v * v).sum::<f64>().sqrt() * ar[l].abs()).sum::<f64>()
-            })
-            .sum::<f64>()
-            / m as f64;
-        for baseline in [VanillaBaseline::Optimal, VanillaBaseline::None] {
-            let g = Gpomdp::new().baseline(baseline).estimate(&batch).unwrap();
-            let p = Gpomdp::new().baseline(baseline).form(GpomdpForm::PolicyGradientTheorem).estimate(&batch).unwrap();
-            let diff: f64 = p.gradient.iter().zip(&g.gradient).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-            let norm: f64 = g.gradient.iter().map(|v| v * v).sum::<f64>().sqrt();
-            prop_assert!(diff <= 1e-10 * norm.max(1e-6 * scale), "{:?} vs {:?}", p.gradient, g.gradient);
-        }
+        let r = check_pgt_equals_gpomdp(k, s, m, seed, weighted);
+        prop_assert!(r.is_ok(), "{}", r.unwrap_err());
     }
 
     #[test]

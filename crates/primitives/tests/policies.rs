@@ -45,7 +45,13 @@ fn check_jacobian<P: LinearPolicy>(p: &P, theta: &[f64], state: &P::State, k: us
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(32))]
+    #![proptest_config(ProptestConfig {
+        cases: 32,
+        // The same cases on every run and machine; nothing is persisted.
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2008),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn dmp_jacobian_matches_finite_differences(theta in prop::collection::vec(-50.0..50.0f64, 10), k in 0usize..201, y in -2.0..2.0f64, z in -5.0..5.0f64) {
