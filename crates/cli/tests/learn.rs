@@ -6,16 +6,7 @@ use std::path::Path;
 
 mod common;
 
-use common::{fails_with, json_out, motorskill};
-
-fn files_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
+use common::{fails_with, files_in, json_out, motorskill};
 
 /// The values README.md states are what `optimum` prints, to 1e-9 relative, on
 /// any machine that runs the tests.

@@ -1,20 +1,9 @@
 //! `motorskill plot` on logs written by `compare` and on hand-written logs.
 
-use std::path::Path;
-
 mod common;
 
-use common::{fails_with, motorskill};
+use common::{fails_with, files_in, motorskill};
 use motorskill_cli::mcaplog::{IterationRecord, RunLog, TrajectoryRecord};
-
-fn files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
 
 #[test]
 fn plot_reproduces_the_compare_figures() {
@@ -56,7 +45,7 @@ fn plot_reproduces_the_compare_figures() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let names = files(&replot);
+    let names = files_in(&replot);
     assert_eq!(
         names,
         [
@@ -127,7 +116,7 @@ fn plot_draws_a_learn_log() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
-        files(&out),
+        files_in(&out),
         [
             "learn_curve.png",
             "learn_curve.svg",

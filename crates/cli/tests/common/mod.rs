@@ -1,6 +1,8 @@
 //! Helpers shared by the command-line tests.
 #![allow(dead_code)]
 
+use std::path::Path;
+
 use assert_cmd::Command;
 
 /// The `motorskill` binary of this build.
@@ -42,4 +44,14 @@ pub fn fails_with(args: &[&str], needle: &str) {
             "{args:?}: not one line: {err:?}"
         );
     }
+}
+
+/// The names of the entries of `dir`, sorted.
+pub fn files_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
 }
