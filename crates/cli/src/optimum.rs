@@ -1,8 +1,14 @@
-//! `motorskill optimum`: the exact optimum θ* of a benchmark (SPEC 2.4).
+//! `motorskill optimum`: the exact optimum θ* of a benchmark (SPEC 2.4), and
+//! how hard it is for exact vanilla and natural gradient ascent
+//! ([`motorskill_sim::conditioning`]).
 
 use anyhow::Result;
 use clap::Args;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
+use motorskill_sim::conditioning::{ExactAscent, conditioning};
+use serde_json::{Value, json};
+
+use crate::compare::THRESHOLDS;
 
 /// Arguments of `motorskill optimum`.
 #[derive(Debug, Args)]
@@ -13,7 +19,7 @@ pub struct OptimumArgs {
     /// Task: reach (Eq. 51) or via (Eq. 52).
     #[arg(long, value_parser = parse_task)]
     pub task: TaskKind,
-    /// Print one JSON object {"j0", "j_star", "theta_star"}.
+    /// Print one JSON object {"j0", "j_star", "theta_star", "conditioning"}.
     #[arg(long)]
     pub json: bool,
 }
@@ -34,13 +40,19 @@ pub fn parse_task(s: &str) -> Result<TaskKind, String> {
 pub fn run(args: &OptimumArgs) -> Result<()> {
     let bench = Benchmark::new(args.policy, args.task)?;
     let opt = bench.optimum()?;
+    let cond = conditioning(&bench, &THRESHOLDS)?;
     if args.json {
-        let v = serde_json::json!({
+        let v = json!({
             "policy": args.policy.name(),
             "task": args.task.name(),
             "j0": opt.j0,
             "j_star": opt.j_star,
             "theta_star": opt.theta_star,
+            "conditioning": {
+                "thresholds": cond.thresholds,
+                "vanilla": ascent_json(&cond.vanilla),
+                "natural": ascent_json(&cond.natural),
+            },
         });
         println!("{v}");
     } else {
@@ -51,6 +63,40 @@ pub fn run(args: &OptimumArgs) -> Result<()> {
         );
         let th: Vec<String> = opt.theta_star.iter().map(|v| format!("{v:.12e}")).collect();
         println!("θ* = [{}]", th.join(", "));
+        println!("exact ascent, fewest updates with the best constant step:");
+        for (name, a) in [
+            ("vanilla (A)", &cond.vanilla),
+            ("natural (G⁻¹A)", &cond.natural),
+        ] {
+            let to: Vec<String> = cond
+                .thresholds
+                .iter()
+                .zip(&a.to_gap)
+                .map(|(thr, n)| match n {
+                    Some((n, _)) => format!("{n} to gap {thr:e}"),
+                    None => format!("never to gap {thr:e}"),
+                })
+                .collect();
+            println!(
+                "  {name:<15} condition {:.3e}, {}",
+                a.condition,
+                to.join(", ")
+            );
+        }
     }
     Ok(())
+}
+
+/// JSON of one exact ascent: condition number, eigenvalues, the initial
+/// gap's share along each eigenvector, and per
+/// threshold the fewest updates (null if never) and the step used (as a
+/// fraction of the stability limit 2/λ_max).
+fn ascent_json(a: &ExactAscent) -> Value {
+    json!({
+        "condition": a.condition,
+        "eigenvalues": a.eigenvalues,
+        "gap_share": a.gap_share,
+        "updates_to_gap": a.to_gap.iter().map(|t| t.map(|(n, _)| n)).collect::<Vec<_>>(),
+        "step_fraction": a.to_gap.iter().map(|t| t.map(|(_, f)| f)).collect::<Vec<_>>(),
+    })
 }

@@ -50,6 +50,65 @@ fn optimum_values_match_readme() {
     }
 }
 
+/// BENCHMARKS.md's noise-free table (§1) is what `optimum --json` computes:
+/// condition numbers to the printed 3 digits, update counts exactly; and on
+/// DMP reach the natural metric wins clearly only below gap 1e-2.
+#[test]
+fn noise_free_table_matches_benchmarks() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../BENCHMARKS.md"))
+        .unwrap();
+    for (p, t) in [
+        ("dmp", "reach"),
+        ("dmp", "via"),
+        ("spline", "reach"),
+        ("spline", "via"),
+    ] {
+        let prefix = format!("| {p} / {t} | ");
+        let row = text
+            .lines()
+            .map(str::trim_start)
+            .find(|l| l.starts_with(&prefix))
+            .unwrap_or_else(|| panic!("BENCHMARKS.md has no noise-free row for {p} {t}"));
+        let cells: Vec<&str> = row.trim_matches('|').split('|').map(str::trim).collect();
+        let v = json_out(&["optimum", "--policy", p, "--task", t, "--json"]);
+        let c = &v["conditioning"];
+        assert_eq!(c["thresholds"], serde_json::json!([1e-2, 1e-3]));
+        for (i, m) in ["vanilla", "natural"].iter().enumerate() {
+            let kappa = c[m]["condition"].as_f64().unwrap();
+            assert_eq!(
+                cells[1 + i],
+                format!("{kappa:.2e}"),
+                "{p} {t} {m} condition"
+            );
+            let n: Vec<u64> = c[m]["updates_to_gap"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_u64().unwrap())
+                .collect();
+            assert_eq!(
+                cells[3 + i],
+                format!("{} / {}", n[0], n[1]),
+                "{p} {t} {m} updates"
+            );
+            let share: f64 = c[m]["gap_share"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .sum();
+            assert!(
+                (share - 1.0).abs() < 1e-9,
+                "{p} {t} {m}: shares sum to {share}"
+            );
+        }
+    }
+    let v = json_out(&["optimum", "--policy", "dmp", "--task", "reach", "--json"]);
+    let n = |m: &str, i: usize| v["conditioning"][m]["updates_to_gap"][i].as_u64().unwrap();
+    assert!(n("natural", 0) >= n("vanilla", 0));
+    assert!(10 * n("natural", 1) < n("vanilla", 1));
+}
+
 #[test]
 fn learn_enac_dmp_reach_reaches_the_headline_gap() {
     let v = json_out(&[

@@ -285,6 +285,20 @@ pub struct Optimum {
     pub theta0: Vec<f64>,
 }
 
+/// The noise-free return as an exact quadratic, `J(θ) = J(0) + 2bᵀθ − θᵀAθ`
+/// (SPEC 2.4): `A = Σ_t c_t β_t β_tᵀ` over the reward's squared terms
+/// `c_t(α_t + β_tᵀθ)²` and `b = −Σ_t c_t α_t β_t`, so that `θ* = A⁻¹b` and the
+/// Hessian of J is `−2A`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReturnQuadratic {
+    /// Number of parameters K.
+    pub k: usize,
+    /// A, column-major K × K, symmetric positive semi-definite.
+    pub a: Vec<f64>,
+    /// b, length K.
+    pub b: Vec<f64>,
+}
+
 /// A sampled movement: time, position, velocity, acceleration.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Movement {
@@ -423,13 +437,14 @@ impl Benchmark {
         Ok(out.total_reward())
     }
 
-    /// The exact optimum by one linear solve (SPEC 2.4).
+    /// The exact quadratic of the noise-free return (SPEC 2.4):
+    /// `J(θ) = J(0) + 2bᵀθ − θᵀAθ`.
     ///
     /// The trajectory (q_k, q̇_k, u_k) is affine in θ; its coefficients are read
     /// off noise-free rollouts at θ = 0 and at the unit vectors (exact up to
     /// rounding because the map is affine), and the quadratic of the return is
     /// assembled from the reward's squared terms (SPEC 2.3).
-    pub fn optimum(&self) -> Result<Optimum, TaskError> {
+    pub fn quadratic(&self) -> Result<ReturnQuadratic, TaskError> {
         let k = self.num_params();
         let base = self.movement(&vec![0.0; k])?;
         let mut cols = Vec::with_capacity(k);
@@ -475,9 +490,33 @@ impl Benchmark {
                 term(0, spec.c3, spec.via_point, &mut beta);
             }
         }
-        let am = MatRef::from_column_major_slice(&a, k, k);
+        Ok(ReturnQuadratic { k, a, b })
+    }
+
+    /// The exploration metric `G = Σ_k B_kᵀB_k` (SPEC 1): for white
+    /// exploration the Fisher information of the episode (Eq. 29) is `G/σ²`,
+    /// whatever θ. Column-major K × K.
+    pub fn exploration_metric(&self) -> Vec<f64> {
+        let k = self.num_params();
+        let mut g = vec![0.0; k * k];
+        for step in 0..self.num_steps() {
+            let row = self.policy.jacobian(step);
+            for j in 0..k {
+                for i in 0..k {
+                    g[j * k + i] += row[i] * row[j];
+                }
+            }
+        }
+        g
+    }
+
+    /// The exact optimum by one linear solve (SPEC 2.4).
+    pub fn optimum(&self) -> Result<Optimum, TaskError> {
+        let q = self.quadratic()?;
+        let k = q.k;
+        let am = MatRef::from_column_major_slice(&q.a, k, k);
         let llt = am.llt(Side::Lower).map_err(|_| TaskError::NoOptimum)?;
-        let x: Mat<f64> = llt.solve(MatRef::from_column_major_slice(&b, k, 1));
+        let x: Mat<f64> = llt.solve(MatRef::from_column_major_slice(&q.b, k, 1));
         let theta_star: Vec<f64> = (0..k).map(|i| x[(i, 0)]).collect();
         if theta_star.iter().any(|v| !v.is_finite()) {
             return Err(TaskError::NoOptimum);

@@ -13,6 +13,7 @@
 //! ```
 
 pub mod benchmark;
+pub mod conditioning;
 pub mod learn;
 pub mod tball;
 pub mod tball_task;
