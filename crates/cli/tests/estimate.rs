@@ -104,61 +104,54 @@ fn fd_reads_a_perturbation_file() {
 fn bad_inputs_are_one_line_errors_with_exit_code_2() {
     let dir = tempfile::tempdir().unwrap();
     let p = |name: &str, text: &str| write(&dir, name, text).to_str().unwrap().to_string();
-    let ragged = p(
-        "ragged.json",
-        r#"{"rollouts": [{"scores": [[1, 2], [3]], "rewards": [1, 2]}]}"#,
-    );
-    fails_with(
-        &["estimate", "--estimator", "reinforce", "--input", &ragged],
-        "rollout 0, step 1",
-    );
-    let uneven = p(
-        "uneven.json",
-        r#"{"rollouts": [{"scores": [[1]], "rewards": [1]}, {"scores": [[1], [2]], "rewards": [1, 2]}]}"#,
-    );
-    fails_with(
-        &["estimate", "--estimator", "gpomdp", "--input", &uneven],
-        "rollout 1 has 2 rewards",
-    );
-    let nan = p(
-        "nan.json",
-        r#"{"rollouts": [{"scores": [[NaN]], "rewards": [1]}]}"#,
-    );
-    fails_with(
-        &["estimate", "--estimator", "enac", "--input", &nan],
-        "SPEC 3.1",
-    );
-    let inf = p(
-        "inf.json",
-        r#"{"rollouts": [{"scores": [[1e999]], "rewards": [1]}]}"#,
-    );
-    fails_with(
-        &["estimate", "--estimator", "enac", "--input", &inf],
-        "SPEC 3.1",
-    );
-    let unknown = p(
-        "unknown.json",
-        r#"{"rollouts": [{"scores": [[1]], "rewards": [1], "reward": [2]}]}"#,
-    );
-    fails_with(
-        &["estimate", "--estimator", "enac", "--input", &unknown],
-        "unknown field `reward`",
-    );
-    let missing = p("missing.json", r#"{"rollouts": [{"scores": [[1]]}]}"#);
-    fails_with(
-        &["estimate", "--estimator", "enac", "--input", &missing],
-        "missing field `rewards`",
-    );
-    let other = p("other.json", r#"{"data": []}"#);
-    fails_with(
-        &["estimate", "--estimator", "enac", "--input", &other],
-        "expected key `rollouts`",
-    );
-    let not_json = p("bad.json", "rollouts: 3");
-    fails_with(
-        &["estimate", "--estimator", "enac", "--input", &not_json],
-        "SPEC 3.1",
-    );
+    // (estimator, batch file contents, what the error must say)
+    let cases = [
+        (
+            "reinforce",
+            r#"{"rollouts": [{"scores": [[1, 2], [3]], "rewards": [1, 2]}]}"#,
+            "rollout 0, step 1",
+        ),
+        (
+            "gpomdp",
+            r#"{"rollouts": [{"scores": [[1]], "rewards": [1]}, {"scores": [[1], [2]], "rewards": [1, 2]}]}"#,
+            "rollout 1 has 2 rewards",
+        ),
+        (
+            "enac",
+            r#"{"rollouts": [{"scores": [[NaN]], "rewards": [1]}]}"#,
+            "SPEC 3.1",
+        ),
+        (
+            "enac",
+            r#"{"rollouts": [{"scores": [[1e999]], "rewards": [1]}]}"#,
+            "SPEC 3.1",
+        ),
+        (
+            "enac",
+            r#"{"rollouts": [{"scores": [[1]], "rewards": [1], "reward": [2]}]}"#,
+            "unknown field `reward`",
+        ),
+        (
+            "enac",
+            r#"{"rollouts": [{"scores": [[1]]}]}"#,
+            "missing field `rewards`",
+        ),
+        ("enac", r#"{"data": []}"#, "expected key `rollouts`"),
+        ("enac", "rollouts: 3", "SPEC 3.1"),
+        // Wrong file kind for the estimator.
+        (
+            "enac",
+            r#"{"perturbations": [[0.1], [0.2]], "returns": [1, 2]}"#,
+            "rollouts file",
+        ),
+    ];
+    for (i, (estimator, text, needle)) in cases.iter().enumerate() {
+        let file = p(&format!("case{i}.json"), text);
+        fails_with(
+            &["estimate", "--estimator", estimator, "--input", &file],
+            needle,
+        );
+    }
     // Two rollouts, two parameters: eNAC needs three without regularisation.
     let few = p(
         "few.json",
@@ -179,18 +172,9 @@ fn bad_inputs_are_one_line_errors_with_exit_code_2() {
         "--json",
     ]);
     assert!(v["gradient"][0].as_f64().unwrap().is_finite());
-    // Wrong file kind for the estimator.
     fails_with(
         &["estimate", "--estimator", "fd", "--input", &few],
         "perturbations file",
-    );
-    let fd = p(
-        "fd.json",
-        r#"{"perturbations": [[0.1], [0.2]], "returns": [1, 2]}"#,
-    );
-    fails_with(
-        &["estimate", "--estimator", "enac", "--input", &fd],
-        "rollouts file",
     );
     let missing_file = dir.path().join("nope.json");
     fails_with(

@@ -6,30 +6,22 @@ use std::path::Path;
 
 mod common;
 
-use common::{fails_with, files_in, json_out, motorskill};
+use common::{doc_table_row, fails_with, files_in, json_out, motorskill};
 
 /// The values README.md states are what `optimum` prints, to 1e-9 relative, on
 /// any machine that runs the tests.
 #[test]
 fn optimum_values_match_readme() {
-    let readme =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
     for (p, t) in [
         ("dmp", "reach"),
         ("dmp", "via"),
         ("spline", "reach"),
         ("spline", "via"),
     ] {
-        let prefix = format!("| {p} | {t} | ");
-        let row = readme
-            .lines()
-            .find(|l| l.starts_with(&prefix))
-            .unwrap_or_else(|| panic!("README has no optimum row for {p} {t}"));
-        let nums: Vec<f64> = row
-            .trim_matches('|')
-            .split('|')
+        let nums: Vec<f64> = doc_table_row("README.md", &format!("| {p} | {t} | "))
+            .iter()
             .skip(2)
-            .map(|x| x.trim().parse().unwrap())
+            .map(|x| x.parse().unwrap())
             .collect();
         let (j0, js) = (nums[0], nums[1]);
         let v = json_out(&["optimum", "--policy", p, "--task", t, "--json"]);
@@ -55,21 +47,13 @@ fn optimum_values_match_readme() {
 /// DMP reach the natural metric wins clearly only below gap 1e-2.
 #[test]
 fn noise_free_table_matches_benchmarks() {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../BENCHMARKS.md"))
-        .unwrap();
     for (p, t) in [
         ("dmp", "reach"),
         ("dmp", "via"),
         ("spline", "reach"),
         ("spline", "via"),
     ] {
-        let prefix = format!("| {p} / {t} | ");
-        let row = text
-            .lines()
-            .map(str::trim_start)
-            .find(|l| l.starts_with(&prefix))
-            .unwrap_or_else(|| panic!("BENCHMARKS.md has no noise-free row for {p} {t}"));
-        let cells: Vec<&str> = row.trim_matches('|').split('|').map(str::trim).collect();
+        let cells = doc_table_row("BENCHMARKS.md", &format!("| {p} / {t} | "));
         let v = json_out(&["optimum", "--policy", p, "--task", t, "--json"]);
         let c = &v["conditioning"];
         assert_eq!(c["thresholds"], serde_json::json!([1e-2, 1e-3]));
@@ -376,130 +360,64 @@ fn bad_input_is_one_line_exit_2_and_writes_nothing() {
     std::fs::write(d.join("unknown.toml"), "sigmaa = 1\n").unwrap();
     std::fs::write(d.join("wrongtype.toml"), "sigma = \"big\"\n").unwrap();
     let before = files_in(d);
-    fails_with(
-        &["optimum", "--policy", "dmpp", "--task", "reach"],
-        "unknown policy",
-    );
-    fails_with(
-        &["optimum", "--policy", "dmp", "--task", "jump"],
-        "unknown task",
-    );
-    fails_with(
-        &[
-            "rollout",
-            "--policy",
-            "dmp",
-            "--task",
-            "reach",
-            "--theta",
-            &p("short.json"),
-            "--out",
-            &p("o.csv"),
-        ],
-        "theta has length 3, expected 10",
-    );
-    fails_with(
-        &[
-            "rollout",
-            "--policy",
-            "dmp",
-            "--task",
-            "reach",
-            "--theta",
-            &p("nan.json"),
-            "--out",
-            &p("o.csv"),
-        ],
-        "not a number",
-    );
-    fails_with(
-        &[
-            "rollout",
-            "--policy",
-            "dmp",
-            "--task",
-            "reach",
-            "--theta",
-            &p("broken.json"),
-            "--out",
-            &p("o.csv"),
-        ],
-        "not valid JSON",
-    );
-    fails_with(
-        &[
-            "rollout",
-            "--policy",
-            "dmp",
-            "--task",
-            "reach",
-            "--theta",
-            &p("missing.json"),
-            "--out",
-            &p("o.csv"),
-        ],
-        "cannot read",
-    );
-    fails_with(
-        &[
-            "rollout",
-            "--policy",
-            "dmp",
-            "--task",
-            "reach",
-            "--sigma",
-            "0",
-            "--out",
-            &p("o.csv"),
-        ],
-        "sigma",
-    );
-    fails_with(
-        &[
-            "rollout",
-            "--policy",
-            "dmp",
-            "--task",
-            "reach",
-            "--sigma=-1",
-            "--out",
-            &p("o.csv"),
-        ],
-        "sigma",
-    );
-    fails_with(
-        &[
-            "rollout",
-            "--policy",
-            "dmp",
-            "--task",
-            "reach",
-            "--out",
-            &format!("{}/no/such/dir/o.csv", d.display()),
-        ],
-        "cannot write",
-    );
-    fails_with(&["learn", "--rollouts", "0"], "at least 1");
-    fails_with(&["learn", "--batch", "5"], "needs at least 11");
-    fails_with(&["learn", "--sigma", "nan"], "sigma");
-    fails_with(&["learn", "--estimator", "sgd"], "unknown estimator");
-    fails_with(
-        &["learn", "--estimator", "fd", "--step", "kl"],
-        "fixed learning rate",
-    );
-    fails_with(
-        &["learn", "--config", &p("unknown.toml")],
-        "unknown field `sigmaa`",
-    );
-    fails_with(&["learn", "--config", &p("wrongtype.toml")], "invalid type");
-    fails_with(
-        &[
-            "learn",
-            "--log",
-            &format!("{}/no/such/dir/x.mcap", d.display()),
-        ],
-        "cannot create log",
-    );
-    fails_with(&["learn", "--rollouts=-3"], "invalid value");
+    let (out, nowhere) = (p("o.csv"), format!("{}/no/such/dir", d.display()));
+    // `rollout` of DMP reach with `extra` options, writing `o.csv`.
+    let rollout = |extra: &[&str]| -> Vec<String> {
+        let mut a = vec!["rollout", "--policy", "dmp", "--task", "reach"];
+        a.extend_from_slice(extra);
+        if !extra.contains(&"--out") {
+            a.extend(["--out", out.as_str()]);
+        }
+        a.into_iter().map(String::from).collect()
+    };
+    let plain = |a: &[&str]| -> Vec<String> { a.iter().map(|x| x.to_string()).collect() };
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            plain(&["optimum", "--policy", "dmpp", "--task", "reach"]),
+            "unknown policy",
+        ),
+        (
+            plain(&["optimum", "--policy", "dmp", "--task", "jump"]),
+            "unknown task",
+        ),
+        (
+            rollout(&["--theta", &p("short.json")]),
+            "theta has length 3, expected 10",
+        ),
+        (rollout(&["--theta", &p("nan.json")]), "not a number"),
+        (rollout(&["--theta", &p("broken.json")]), "not valid JSON"),
+        (rollout(&["--theta", &p("missing.json")]), "cannot read"),
+        (rollout(&["--sigma", "0"]), "sigma"),
+        (rollout(&["--sigma=-1"]), "sigma"),
+        (
+            rollout(&["--out", &format!("{nowhere}/o.csv")]),
+            "cannot write",
+        ),
+        (plain(&["learn", "--rollouts", "0"]), "at least 1"),
+        (plain(&["learn", "--batch", "5"]), "needs at least 11"),
+        (plain(&["learn", "--sigma", "nan"]), "sigma"),
+        (plain(&["learn", "--estimator", "sgd"]), "unknown estimator"),
+        (
+            plain(&["learn", "--estimator", "fd", "--step", "kl"]),
+            "fixed learning rate",
+        ),
+        (
+            plain(&["learn", "--config", &p("unknown.toml")]),
+            "unknown field `sigmaa`",
+        ),
+        (
+            plain(&["learn", "--config", &p("wrongtype.toml")]),
+            "invalid type",
+        ),
+        (
+            plain(&["learn", "--log", &format!("{nowhere}/x.mcap")]),
+            "cannot create log",
+        ),
+        (plain(&["learn", "--rollouts=-3"]), "invalid value"),
+    ];
+    for (args, needle) in &cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        fails_with(&args, needle);
+    }
     assert_eq!(files_in(d), before, "bad input left files behind");
 }

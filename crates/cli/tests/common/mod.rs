@@ -55,3 +55,23 @@ pub fn files_in(dir: &Path) -> Vec<String> {
     v.sort();
     v
 }
+
+/// The cells of the first markdown table row of the repository file `file`
+/// (README.md, BENCHMARKS.md, …) that starts with `prefix` (indentation
+/// ignored), trimmed; panics naming the file if there is none.
+pub fn doc_table_row(file: &str, prefix: &str) -> Vec<String> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(file);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let row = text
+        .lines()
+        .map(str::trim_start)
+        .find(|l| l.starts_with(prefix))
+        .unwrap_or_else(|| panic!("{file} has no table row starting {prefix:?}"));
+    row.trim()
+        .trim_matches('|')
+        .split('|')
+        .map(|c| c.trim().to_string())
+        .collect()
+}
