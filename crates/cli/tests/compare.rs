@@ -4,7 +4,7 @@ use std::path::Path;
 
 mod common;
 
-use common::{fails_with, motorskill};
+use common::{fails_with, files_in, motorskill, succeeds};
 
 /// A small, fast comparison: one panel, two seeds, a short budget.
 const SMALL: &[&str] = &[
@@ -24,18 +24,10 @@ const SMALL: &[&str] = &[
 ];
 
 fn run_small(out: &Path, extra: &[&str]) -> std::process::Output {
-    let out = motorskill()
-        .args(SMALL)
-        .args(["--out", out.to_str().unwrap()])
-        .args(extra)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
+    let mut args = SMALL.to_vec();
+    args.extend(["--out", out.to_str().unwrap()]);
+    args.extend_from_slice(extra);
+    succeeds(&args)
 }
 
 #[test]
@@ -43,11 +35,7 @@ fn small_compare_writes_every_output() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("new/out");
     let out = run_small(&out_dir, &[]);
-    let mut names: Vec<String> = std::fs::read_dir(&out_dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
+    let names = files_in(&out_dir);
     assert_eq!(
         names,
         [

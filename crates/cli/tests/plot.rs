@@ -2,49 +2,36 @@
 
 mod common;
 
-use common::{fails_with, files_in, motorskill};
+use common::{fails_with, files_in, succeeds};
 use motorskill_cli::mcaplog::{IterationRecord, RunLog, TrajectoryRecord};
 
 #[test]
 fn plot_reproduces_the_compare_figures() {
     let dir = tempfile::tempdir().unwrap();
     let cmp = dir.path().join("cmp");
-    let status = motorskill()
-        .args([
-            "compare",
-            "--seeds",
-            "2",
-            "--rollouts",
-            "200",
-            "--tune-seeds",
-            "0",
-            "--tasks",
-            "via",
-            "--estimators",
-            "fd,enac",
-            "--out",
-        ])
-        .arg(&cmp)
-        .output()
-        .unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
+    succeeds([
+        "compare",
+        "--seeds",
+        "2",
+        "--rollouts",
+        "200",
+        "--tune-seeds",
+        "0",
+        "--tasks",
+        "via",
+        "--estimators",
+        "fd,enac",
+        "--out",
+        cmp.to_str().unwrap(),
+    ]);
     let replot = dir.path().join("replot");
-    let out = motorskill()
-        .arg("plot")
-        .arg(cmp.join("compare.mcap"))
-        .arg("--out")
-        .arg(&replot)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let log = cmp.join("compare.mcap");
+    succeeds([
+        "plot",
+        log.to_str().unwrap(),
+        "--out",
+        replot.to_str().unwrap(),
+    ]);
     let names = files_in(&replot);
     assert_eq!(
         names,
@@ -107,14 +94,12 @@ fn plot_draws_a_learn_log() {
     .unwrap();
     log.finish().unwrap();
     let out = dir.path().join("figs");
-    let o = motorskill()
-        .arg("plot")
-        .arg(&path)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    succeeds([
+        "plot",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(
         files_in(&out),
         [

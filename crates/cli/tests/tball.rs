@@ -5,7 +5,7 @@ use std::path::Path;
 
 mod common;
 
-use common::{fails_with, motorskill};
+use common::{fails_with, json_out, motorskill};
 
 const URDF: &str = include_str!("../../../robots/arm7.urdf");
 
@@ -19,25 +19,16 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
 fn short_tball_run_logs_a_foxglove_scene() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("tball.mcap");
-    let out = motorskill()
-        .args([
-            "tball",
-            "--rollouts",
-            "15",
-            "--batch",
-            "15",
-            "--log",
-            log.to_str().unwrap(),
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_out(&[
+        "tball",
+        "--rollouts",
+        "15",
+        "--batch",
+        "15",
+        "--log",
+        log.to_str().unwrap(),
+        "--json",
+    ]);
     for key in ["imitation_distance", "final_distance", "rollouts"] {
         assert!(v[key].is_number(), "summary lacks {key}");
     }
@@ -106,17 +97,16 @@ fn bad_tball_input() {
 #[test]
 fn headline_run_reaches_five_metres_for_any_thread_count() {
     let run = |threads: &str| {
-        let out = motorskill()
-            .args(["tball", "--rollouts", "300", "--seed", "0", "--json"])
-            .args(["--threads", threads])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let mut v = json_out(&[
+            "tball",
+            "--rollouts",
+            "300",
+            "--seed",
+            "0",
+            "--json",
+            "--threads",
+            threads,
+        ]);
         v.as_object_mut().unwrap().remove("elapsed_s");
         v
     };

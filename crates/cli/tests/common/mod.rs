@@ -1,7 +1,9 @@
 //! Helpers shared by the command-line tests.
 #![allow(dead_code)]
 
+use std::ffi::OsStr;
 use std::path::Path;
+use std::process::Output;
 
 use assert_cmd::Command;
 
@@ -10,15 +12,27 @@ pub fn motorskill() -> Command {
     Command::cargo_bin("motorskill").unwrap()
 }
 
-/// Runs `args`, expects success, parses stdout as one JSON value.
-pub fn json_out(args: &[&str]) -> serde_json::Value {
-    let out = motorskill().args(args).output().unwrap();
+/// Runs `motorskill` with `args` and expects success (the failure message
+/// shows stderr); returns the output.
+pub fn succeeds<I, S>(args: I) -> Output
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    let args: Vec<S> = args.into_iter().collect();
+    let out = motorskill().args(&args).output().unwrap();
     assert!(
         out.status.success(),
-        "{args:?}: {}",
+        "{:?}: {}",
+        args.iter().map(|a| a.as_ref()).collect::<Vec<_>>(),
         String::from_utf8_lossy(&out.stderr)
     );
-    serde_json::from_slice(&out.stdout).unwrap()
+    out
+}
+
+/// Runs `args`, expects success, parses stdout as one JSON value.
+pub fn json_out(args: &[&str]) -> serde_json::Value {
+    serde_json::from_slice(&succeeds(args).stdout).unwrap()
 }
 
 /// Runs `args` and expects exit code 2 with one error line mentioning `needle`
