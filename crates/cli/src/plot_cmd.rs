@@ -132,15 +132,20 @@ fn compare_figures(
             estimators.push(r.estimator.to_string());
         }
     }
+    // The runs of each panel (policy, task) that has any.
+    let by_panel: Vec<(&str, &str, Vec<&CompareRun<'_>>)> = PANELS
+        .iter()
+        .map(|&(p, t)| {
+            let here = runs
+                .iter()
+                .filter(|r| r.policy == p && r.task == t)
+                .collect();
+            (p, t, here)
+        })
+        .filter(|(_, _, here): &(_, _, Vec<_>)| !here.is_empty())
+        .collect();
     let mut panels = Vec::new();
-    for (p, t) in PANELS {
-        let here: Vec<&CompareRun<'_>> = runs
-            .iter()
-            .filter(|r| r.policy == p && r.task == t)
-            .collect();
-        if here.is_empty() {
-            continue;
-        }
+    for (p, t, here) in &by_panel {
         let mut series = Vec::new();
         for e in &estimators {
             let mut of_e: Vec<&CompareRun<'_>> =
@@ -162,14 +167,7 @@ fn compare_figures(
         &panels,
     )?);
 
-    for (p, t) in PANELS {
-        let here: Vec<&CompareRun<'_>> = runs
-            .iter()
-            .filter(|r| r.policy == p && r.task == t)
-            .collect();
-        if here.is_empty() {
-            continue;
-        }
+    for &(p, t, ref here) in &by_panel {
         let mut curves = Vec::new();
         let reference = |what: &str| {
             contents
