@@ -19,6 +19,63 @@ use crate::{
 /// regularisation is chosen.
 pub const DEFAULT_MAX_CONDITION: f64 = 1e12;
 
+/// The options both eNAC estimators share (regularisation of the Fisher
+/// solve, its condition limit, an optional block-diagonal Fisher matrix), with
+/// their builder methods. The struct's documentation opens the invocation;
+/// `$blocks_doc` documents `block_diagonal`.
+macro_rules! natural_estimator {
+    ($(#[$meta:meta])* $name:ident, $blocks_doc:literal) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, PartialEq)]
+        pub struct $name {
+            regularization: Regularization,
+            max_condition: f64,
+            blocks: Option<Vec<usize>>,
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                Self {
+                    regularization: Regularization::None,
+                    max_condition: DEFAULT_MAX_CONDITION,
+                    blocks: None,
+                }
+            }
+        }
+
+        impl $name {
+            /// No regularisation, condition limit [`DEFAULT_MAX_CONDITION`],
+            /// full Fisher matrix.
+            #[must_use]
+            pub fn new() -> Self {
+                Self::default()
+            }
+
+            /// Chooses the regularisation.
+            #[must_use]
+            pub fn regularization(mut self, reg: Regularization) -> Self {
+                self.regularization = reg;
+                self
+            }
+
+            /// Limit on the Fisher condition number without regularisation
+            /// (`f64::INFINITY` switches the check off).
+            #[must_use]
+            pub fn max_condition(mut self, limit: f64) -> Self {
+                self.max_condition = limit;
+                self
+            }
+
+            #[doc = $blocks_doc]
+            #[must_use]
+            pub fn block_diagonal(mut self, sizes: Vec<usize>) -> Self {
+                self.blocks = Some(sizes);
+                self
+            }
+        }
+    };
+}
+
 fn check_options(reg: &Regularization, max_condition: f64) -> Result<(), EstimatorError> {
     reg.validate()?;
     if max_condition.is_nan() || max_condition < 1.0 {
@@ -198,79 +255,38 @@ fn table5(
     })
 }
 
-/// Episodic natural actor-critic with a constant baseline (Table 5).
-///
-/// With T = Σ_k ψ_k and R = Σ_l a_l r_l per rollout, and sums over the
-/// rollouts: F = Σ T Tᵀ, g = Σ T R, φ = Σ T, r̄ = Σ R;
-/// Q = M⁻¹(1 + φᵀ(M F − φφᵀ)⁻¹φ), b = Q(r̄ − φᵀF⁻¹g), w = F⁻¹(g − φ b).
-/// This equals the least-squares regression of R on [Tᵀ, 1] (Eq. 45); b is
-/// the fitted J0 (Eq. 44).
-///
-/// With [`block_diagonal`](Self::block_diagonal), the Fisher matrix is taken
-/// as block-diagonal (one block per DOF, Section 5.2) and each block is
-/// solved as its own Table 5 problem with its own J0.
-///
-/// # Example
-/// ```
-/// use motorskill_estimators::{Enac, GradientEstimator, RolloutBatch};
-/// // Returns exactly linear in the score sums: R = 2 T + 5.
-/// let mut batch = RolloutBatch::new(1, 1);
-/// for t in [-1.0, 0.5, 2.0] {
-///     batch.push(&[t], &[2.0 * t + 5.0], None)?;
-/// }
-/// let est = Enac::new().estimate(&batch)?;
-/// assert!((est.gradient[0] - 2.0).abs() < 1e-12);
-/// assert!((est.j0.unwrap() - 5.0).abs() < 1e-12);
-/// # Ok::<(), motorskill_estimators::EstimatorError>(())
-/// ```
-#[derive(Debug, Clone, PartialEq)]
-pub struct Enac {
-    regularization: Regularization,
-    max_condition: f64,
-    blocks: Option<Vec<usize>>,
-}
-
-impl Default for Enac {
-    fn default() -> Self {
-        Self {
-            regularization: Regularization::None,
-            max_condition: DEFAULT_MAX_CONDITION,
-            blocks: None,
-        }
-    }
+natural_estimator! {
+    /// Episodic natural actor-critic with a constant baseline (Table 5).
+    ///
+    /// With T = Σ_k ψ_k and R = Σ_l a_l r_l per rollout, and sums over the
+    /// rollouts: F = Σ T Tᵀ, g = Σ T R, φ = Σ T, r̄ = Σ R;
+    /// Q = M⁻¹(1 + φᵀ(M F − φφᵀ)⁻¹φ), b = Q(r̄ − φᵀF⁻¹g), w = F⁻¹(g − φ b).
+    /// This equals the least-squares regression of R on [Tᵀ, 1] (Eq. 45); b is
+    /// the fitted J0 (Eq. 44).
+    ///
+    /// With [`block_diagonal`](Self::block_diagonal), the Fisher matrix is taken
+    /// as block-diagonal (one block per DOF, Section 5.2) and each block is
+    /// solved as its own Table 5 problem with its own J0.
+    ///
+    /// # Example
+    /// ```
+    /// use motorskill_estimators::{Enac, GradientEstimator, RolloutBatch};
+    /// // Returns exactly linear in the score sums: R = 2 T + 5.
+    /// let mut batch = RolloutBatch::new(1, 1);
+    /// for t in [-1.0, 0.5, 2.0] {
+    ///     batch.push(&[t], &[2.0 * t + 5.0], None)?;
+    /// }
+    /// let est = Enac::new().estimate(&batch)?;
+    /// assert!((est.gradient[0] - 2.0).abs() < 1e-12);
+    /// assert!((est.j0.unwrap() - 5.0).abs() < 1e-12);
+    /// # Ok::<(), motorskill_estimators::EstimatorError>(())
+    /// ```
+    Enac,
+    "Block-diagonal Fisher matrix with consecutive blocks of these sizes
+    (e.g. `vec![10; 7]` for a 7-DOF arm with 10 weights per DOF)."
 }
 
 impl Enac {
-    /// No regularisation, condition limit [`DEFAULT_MAX_CONDITION`], full
-    /// Fisher matrix.
-    #[must_use]
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// Chooses the regularisation.
-    #[must_use]
-    pub fn regularization(mut self, reg: Regularization) -> Self {
-        self.regularization = reg;
-        self
-    }
-
-    /// Limit on the Fisher condition number without regularisation
-    /// (`f64::INFINITY` switches the check off).
-    #[must_use]
-    pub fn max_condition(mut self, limit: f64) -> Self {
-        self.max_condition = limit;
-        self
-    }
-
-    /// Block-diagonal Fisher matrix with consecutive blocks of these sizes
-    /// (e.g. `vec![10; 7]` for a 7-DOF arm with 10 weights per DOF).
-    #[must_use]
-    pub fn block_diagonal(mut self, sizes: Vec<usize>) -> Self {
-        self.blocks = Some(sizes);
-        self
-    }
-
     /// Block-diagonal eNAC where each block b has its own returns (as the
     /// per-DOF rewards of Eq. 53): `block_returns[m * B + b]` is the return
     /// of rollout m for block b. Without block sizes set, the whole parameter
@@ -526,64 +542,22 @@ fn table6(
     Ok(Table6 { w, b, fisher, cond })
 }
 
-/// Episodic natural actor-critic with a time-variant baseline (Table 6),
-/// literally: one baseline term b_k per time step (S = H + 1 of them; the
-/// "K" of Table 6 is the number of time steps).
-///
-/// With c_k = Σ_{l≤k} ψ_l and sums over the rollouts:
-/// F = Σ Σ_k c_k ψ_kᵀ (not symmetric: LU with partial pivoting),
-/// g = Σ Σ_k c_k a_k r_k, Φ = [φ_0 … φ_H], φ_h = Σ c_h, r̄_h = Σ a_h r_h;
-/// b = Q(r̄ − ΦᵀF⁻¹g), Q = M⁻¹(I + Φᵀ(M F − ΦΦᵀ)⁻¹Φ), w = F⁻¹(g − Φ b).
-/// The S×S matrix Q is never formed; it is applied to vectors. Φ, g and r̄
-/// are sums the [`RolloutBatch`] accumulates at push time; F is summed when
-/// the estimate asks for it (only this estimator needs it), so an estimate
-/// costs O(M·S·K² + K³).
-#[derive(Debug, Clone, PartialEq)]
-pub struct EnacTv {
-    regularization: Regularization,
-    max_condition: f64,
-    blocks: Option<Vec<usize>>,
-}
-
-impl Default for EnacTv {
-    fn default() -> Self {
-        Self {
-            regularization: Regularization::None,
-            max_condition: DEFAULT_MAX_CONDITION,
-            blocks: None,
-        }
-    }
-}
-
-impl EnacTv {
-    /// No regularisation, condition limit [`DEFAULT_MAX_CONDITION`], full
-    /// Fisher matrix.
-    #[must_use]
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// Chooses the regularisation.
-    #[must_use]
-    pub fn regularization(mut self, reg: Regularization) -> Self {
-        self.regularization = reg;
-        self
-    }
-
-    /// Limit on the Fisher condition number without regularisation.
-    #[must_use]
-    pub fn max_condition(mut self, limit: f64) -> Self {
-        self.max_condition = limit;
-        self
-    }
-
-    /// Block-diagonal Fisher matrix: each block is its own Table 6 problem
-    /// with its own S baselines.
-    #[must_use]
-    pub fn block_diagonal(mut self, sizes: Vec<usize>) -> Self {
-        self.blocks = Some(sizes);
-        self
-    }
+natural_estimator! {
+    /// Episodic natural actor-critic with a time-variant baseline (Table 6),
+    /// literally: one baseline term b_k per time step (S = H + 1 of them; the
+    /// "K" of Table 6 is the number of time steps).
+    ///
+    /// With c_k = Σ_{l≤k} ψ_l and sums over the rollouts:
+    /// F = Σ Σ_k c_k ψ_kᵀ (not symmetric: LU with partial pivoting),
+    /// g = Σ Σ_k c_k a_k r_k, Φ = [φ_0 … φ_H], φ_h = Σ c_h, r̄_h = Σ a_h r_h;
+    /// b = Q(r̄ − ΦᵀF⁻¹g), Q = M⁻¹(I + Φᵀ(M F − ΦΦᵀ)⁻¹Φ), w = F⁻¹(g − Φ b).
+    /// The S×S matrix Q is never formed; it is applied to vectors. Φ, g and r̄
+    /// are sums the [`RolloutBatch`] accumulates at push time; F is summed when
+    /// the estimate asks for it (only this estimator needs it), so an estimate
+    /// costs O(M·S·K² + K³).
+    EnacTv,
+    "Block-diagonal Fisher matrix: each block is its own Table 6 problem
+    with its own S baselines."
 }
 
 impl GradientEstimator for EnacTv {
