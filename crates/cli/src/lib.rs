@@ -2,6 +2,7 @@
 //! `run` function, plus the MCAP run log, plots and settings they share.
 //! The `motorskill` binary (`src/main.rs`) only parses and dispatches.
 
+pub mod accuracy_cmd;
 pub mod compare;
 pub mod estimate;
 pub mod foxglove;

@@ -8,7 +8,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use motorskill_cli::{compare, estimate, learn, optimum, plot_cmd, rollout, tball_cmd};
+use motorskill_cli::{
+    accuracy_cmd, compare, estimate, learn, optimum, plot_cmd, rollout, tball_cmd,
+};
 
 /// Reinforcement learning of motor primitives with policy gradients
 /// (Peters & Schaal 2008).
@@ -35,6 +37,8 @@ enum Command {
     Rollout(rollout::RolloutArgs),
     /// Estimate a policy gradient from a rollout batch file (SPEC 3.1).
     Estimate(estimate::EstimateArgs),
+    /// Measure each estimator's error against the exact gradient, by rollouts per estimate.
+    Accuracy(accuracy_cmd::AccuracyArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,6 +51,7 @@ fn main() -> ExitCode {
         Command::Optimum(args) => optimum::run(&args),
         Command::Rollout(args) => rollout::run(&args),
         Command::Estimate(args) => estimate::run(&args),
+        Command::Accuracy(args) => accuracy_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

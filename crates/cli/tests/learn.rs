@@ -18,11 +18,15 @@ fn optimum_values_match_readme() {
         ("spline", "reach"),
         ("spline", "via"),
     ] {
-        let nums: Vec<f64> = doc_table_row("README.md", &format!("| {p} | {t} | "))
-            .iter()
-            .skip(2)
-            .map(|x| x.parse().unwrap())
-            .collect();
+        let nums: Vec<f64> = doc_table_row(
+            "README.md",
+            "| policy | task | J(θ0)",
+            &format!("| {p} | {t} | "),
+        )
+        .iter()
+        .skip(2)
+        .map(|x| x.parse().unwrap())
+        .collect();
         let (j0, js) = (nums[0], nums[1]);
         let v = json_out(&["optimum", "--policy", p, "--task", t, "--json"]);
         let (a, b) = (v["j0"].as_f64().unwrap(), v["j_star"].as_f64().unwrap());
@@ -53,7 +57,11 @@ fn noise_free_table_matches_benchmarks() {
         ("spline", "reach"),
         ("spline", "via"),
     ] {
-        let cells = doc_table_row("BENCHMARKS.md", &format!("| {p} / {t} | "));
+        let cells = doc_table_row(
+            "BENCHMARKS.md",
+            "| benchmark | κ(A)",
+            &format!("| {p} / {t} | "),
+        );
         let v = json_out(&["optimum", "--policy", p, "--task", t, "--json"]);
         let c = &v["conditioning"];
         assert_eq!(c["thresholds"], serde_json::json!([1e-2, 1e-3]));

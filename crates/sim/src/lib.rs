@@ -12,6 +12,7 @@
 //! assert!(bench.gap(opt.j_star, &opt).abs() < 1e-12);
 //! ```
 
+pub mod accuracy;
 pub mod benchmark;
 pub mod conditioning;
 pub mod learn;

@@ -1,0 +1,73 @@
+//! `motorskill accuracy`: how close one estimate of each likelihood-ratio
+//! estimator comes to the exact gradient at θ0, by rollouts per estimate
+//! ([`motorskill_sim::accuracy`]).
+
+use anyhow::{Result, bail};
+use clap::Args;
+use motorskill_sim::accuracy::accuracy;
+use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
+
+use crate::learn::init_threads;
+use crate::optimum::{parse_policy, parse_task};
+
+/// Arguments of `motorskill accuracy`.
+#[derive(Debug, Args)]
+pub struct AccuracyArgs {
+    /// Movement representation: dmp or spline.
+    #[arg(long, value_parser = parse_policy, default_value = "dmp")]
+    pub policy: PolicyKind,
+    /// Task: reach (Eq. 51) or via (Eq. 52).
+    #[arg(long, value_parser = parse_task, default_value = "reach")]
+    pub task: TaskKind,
+    /// White exploration σ on the accelerations.
+    #[arg(long, default_value_t = 0.1)]
+    pub sigma: f64,
+    /// Rollouts per estimate M (comma-separated; each at least K + 1 = 11).
+    #[arg(long, value_delimiter = ',', default_values_t = [15, 150, 1500])]
+    pub batch: Vec<usize>,
+    /// Seeds per batch size (0, 1, …); the table shows medians.
+    #[arg(long, default_value_t = 11)]
+    pub seeds: u64,
+    /// Worker threads, 0 = all cores (results do not depend on it).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Print one JSON object {"policy", "task", "sigma", "seeds", "rows"}.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `motorskill accuracy`.
+pub fn run(args: &AccuracyArgs) -> Result<()> {
+    if args.batch.is_empty() {
+        bail!("no batch sizes given");
+    }
+    init_threads(args.threads);
+    let bench = Benchmark::new(args.policy, args.task)?;
+    let rows = accuracy(&bench, args.sigma, &args.batch, args.seeds)?;
+    if args.json {
+        let v = serde_json::json!({
+            "policy": args.policy.name(),
+            "task": args.task.name(),
+            "sigma": args.sigma,
+            "seeds": args.seeds,
+            "rows": rows,
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "{} {}, σ = {}, at θ0: median over {} seeds of one estimate's error against the exact \
+             gradient (reinforce, gpomdp) or exact natural gradient (enac, enac-tv)",
+            args.policy, args.task, args.sigma, args.seeds
+        );
+        println!();
+        println!("| M | estimator | relative error | cosine |");
+        println!("|---:|---|---:|---:|");
+        for r in &rows {
+            println!(
+                "| {} | {} | {:.3} | {:.3} |",
+                r.batch, r.estimator, r.relative_error, r.cosine
+            );
+        }
+    }
+    Ok(())
+}
