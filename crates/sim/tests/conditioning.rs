@@ -106,3 +106,36 @@ fn natural_eigenvalues_are_those_of_g_inverse_a() {
     let log_prod: f64 = c.natural.eigenvalues.iter().map(|l| l.ln()).sum();
     assert!((log_det_ratio - log_prod).abs() < 1e-6 * log_det_ratio.abs().max(1.0));
 }
+
+#[test]
+fn exact_gradient_is_the_derivative_of_the_noise_free_return() {
+    use motorskill_sim::accuracy::exact_gradient;
+    for (p, t) in [
+        (PolicyKind::Dmp, TaskKind::Via),
+        (PolicyKind::Spline, TaskKind::Reach),
+    ] {
+        let bench = Benchmark::new(p, t).unwrap();
+        let theta: Vec<f64> = bench
+            .theta0()
+            .iter()
+            .enumerate()
+            .map(|(i, x)| x + 0.1 * i as f64)
+            .collect();
+        let g = exact_gradient(&bench, &theta).unwrap();
+        let h = 1e-3;
+        for i in 0..theta.len() {
+            let mut up = theta.clone();
+            up[i] += h;
+            let mut down = theta.clone();
+            down[i] -= h;
+            let fd = (bench.noise_free_return(&up).unwrap()
+                - bench.noise_free_return(&down).unwrap())
+                / (2.0 * h);
+            assert!(
+                (fd - g[i]).abs() <= 1e-6 * g[i].abs().max(1.0),
+                "{p} {t}: ∂J/∂θ_{i} = {fd} by differences, {} exact",
+                g[i]
+            );
+        }
+    }
+}
