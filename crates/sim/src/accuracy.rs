@@ -86,7 +86,7 @@ pub fn exact_natural_gradient(
 ) -> Result<Vec<f64>, TaskError> {
     let k = bench.num_params();
     let g = DMatrix::from_column_slice(k, k, &bench.exploration_metric());
-    let chol = g.cholesky().ok_or(TaskError::NoOptimum)?;
+    let chol = g.cholesky().ok_or(TaskError::SingularMetric)?;
     let w = chol.solve(&DVector::from_vec(exact_gradient(bench, theta)?)) * (sigma * sigma);
     Ok(w.as_slice().to_vec())
 }

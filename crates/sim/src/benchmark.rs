@@ -40,6 +40,10 @@ pub enum TaskError {
     /// The quadratic of the return is not strictly concave.
     #[error("the return is not strictly concave in θ; no unique optimum")]
     NoOptimum,
+    /// The exploration metric G = Σ_k B_kᵀB_k is singular: some direction of
+    /// θ does not change the mean action, so there is no natural gradient.
+    #[error("the exploration metric G = Σ_k B_kᵀB_k is singular; no natural gradient")]
+    SingularMetric,
 }
 
 /// The movement representation (Section 1.2).

@@ -73,8 +73,8 @@ pub fn conditioning(bench: &Benchmark, thresholds: &[f64]) -> Result<Conditionin
     let g = DMatrix::from_column_slice(k, k, &bench.exploration_metric());
     // Whitened by G = LLᵀ: φ = Lᵀθ turns natural ascent into plain ascent on
     // L⁻¹AL⁻ᵀ with error Lᵀe.
-    let l = g.cholesky().ok_or(TaskError::NoOptimum)?.l();
-    let li = l.clone().try_inverse().ok_or(TaskError::NoOptimum)?;
+    let l = g.cholesky().ok_or(TaskError::SingularMetric)?.l();
+    let li = l.clone().try_inverse().ok_or(TaskError::SingularMetric)?;
     let a_nat = &li * &a * li.transpose();
     let a_nat = (&a_nat + a_nat.transpose()) * 0.5;
     let natural = ascent(&a_nat, &(l.transpose() * e0), thresholds);
