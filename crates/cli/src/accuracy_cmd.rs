@@ -20,16 +20,16 @@ pub struct AccuracyArgs {
     #[arg(long, value_parser = parse_task, default_value = "reach")]
     pub task: TaskKind,
     /// White exploration σ on the accelerations.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
     pub sigma: f64,
     /// Rollouts per estimate M (comma-separated; each at least K + 1 = 11).
-    #[arg(long, value_delimiter = ',', default_values_t = [15, 150, 1500])]
+    #[arg(long, value_delimiter = ',', default_values_t = [15, 150, 1500], allow_hyphen_values = true)]
     pub batch: Vec<usize>,
     /// Seeds per batch size (0, 1, …); the table shows medians.
-    #[arg(long, default_value_t = 11)]
+    #[arg(long, default_value_t = 11, allow_negative_numbers = true)]
     pub seeds: u64,
     /// Worker threads, 0 = all cores (results do not depend on it).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub threads: usize,
     /// Print one JSON object {"policy", "task", "sigma", "seeds", "rows"}.
     #[arg(long)]

@@ -23,10 +23,15 @@ pub struct EstimateArgs {
     pub json: bool,
     /// Tikhonov regularisation λ added to the averaged Fisher matrix
     /// (fd, enac, enac-tv).
-    #[arg(long, value_name = "LAMBDA", conflicts_with = "pinv")]
+    #[arg(
+        long,
+        value_name = "LAMBDA",
+        conflicts_with = "pinv",
+        allow_negative_numbers = true
+    )]
     pub tikhonov: Option<f64>,
     /// Pseudo-inverse with relative cut-off RCOND (fd, enac, enac-tv).
-    #[arg(long, value_name = "RCOND")]
+    #[arg(long, value_name = "RCOND", allow_negative_numbers = true)]
     pub pinv: Option<f64>,
 }
 

@@ -33,17 +33,17 @@ pub struct LearnArgs {
     #[arg(long)]
     pub estimator: Option<String>,
     /// Rollouts per update M [default: 15].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub batch: Option<usize>,
     /// Rollout budget: total learning rollouts [default: 1000].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rollouts: Option<usize>,
     /// Exploration standard deviation σ on the accelerations [default: tuned by
     /// compare].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub sigma: Option<f64>,
     /// Exploration correlation ρ ∈ [0, 1) between steps [default: 0, white].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rho: Option<f64>,
     /// Update rule: fixed (Δθ = α g; for enac/enac-tv θ ← θ + αw) or kl
     /// (½ΔθᵀFΔθ = ε, Eq. 35; natural estimators only) [default: tuned by
@@ -51,22 +51,22 @@ pub struct LearnArgs {
     #[arg(long, value_enum)]
     pub step: Option<StepKind>,
     /// Learning rate α (fixed) or KL bound ε (kl) [default: tuned by compare].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub step_size: Option<f64>,
     /// Seed of every random stream [default: 0].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub seed: Option<u64>,
     /// Reuse the same random numbers every update (PEGASUS, Section 5.1).
     #[arg(long)]
     pub pegasus: bool,
     /// fd perturbation size δ [default: 1 for dmp, 0.01 for spline].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub fd_delta: Option<f64>,
     /// Tikhonov λ for the Fisher solve [default: 0, the literal tables].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub ridge: Option<f64>,
     /// Worker threads, 0 = all cores (results do not depend on it) [default: 0].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub threads: Option<usize>,
     /// TOML file with any of the options above (keys as the flags, with `_`).
     #[arg(long)]

@@ -27,13 +27,13 @@ pub struct RolloutArgs {
     #[arg(long)]
     pub theta: Option<PathBuf>,
     /// Exploration σ on the accelerations; without it the rollout is noise-free.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub sigma: Option<f64>,
     /// Exploration correlation ρ ∈ [0, 1) (with --sigma).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub rho: f64,
     /// Seed of the exploration noise.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub seed: u64,
     /// Output CSV file (columns k, t, q, qd, qdd, reward).
     #[arg(long)]
@@ -76,6 +76,12 @@ pub fn run(args: &RolloutArgs) -> Result<()> {
         Some(p) => read_theta(p)?,
         None => bench.theta0().to_vec(),
     };
+    if args.sigma.is_none() && args.rho != 0.0 {
+        bail!(
+            "--rho {} needs --sigma: without exploration the rollout is noise-free",
+            args.rho
+        );
+    }
     let noise = args
         .sigma
         .map(|s| Exploration::ar1(s, args.rho))

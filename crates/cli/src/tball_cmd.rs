@@ -32,43 +32,43 @@ use crate::settings::StepKind;
 #[derive(Debug, Args)]
 pub struct TballArgs {
     /// Learning rollouts (trials) after imitation.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, allow_negative_numbers = true)]
     pub rollouts: usize,
     /// Rollouts per eNAC update (at least 11: one block of 10 weights + J0).
-    #[arg(long, default_value_t = 15)]
+    #[arg(long, default_value_t = 15, allow_negative_numbers = true)]
     pub batch: usize,
     /// Exploration σ on the joint accelerations (rad/s²), one shared draw for all joints.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub sigma: f64,
     /// Update rule: kl (½ΔθᵀFΔθ = ε, Eq. 35) or fixed (θ ← θ + αw, Table 5).
     #[arg(long, value_enum, default_value_t = StepKind::Kl)]
     pub step: StepKind,
     /// KL bound ε (kl) or learning rate α (fixed) of each natural-gradient step.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub step_size: f64,
     /// Seed of every random stream (the first seed with --seeds).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub seed: u64,
     /// Learn from this many seeds (seed, seed+1, ...) and report the median
     /// distance curve.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seeds: usize,
     /// Write the distance-against-rollouts curve (median and range over the
     /// seeds) as tball_curve.{svg,png,csv} into DIR.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Worker threads, 0 = all cores (results do not depend on it).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub threads: usize,
     /// The arm's URDF (default: the bundled robots/arm7.urdf).
     #[arg(long)]
     pub urdf: Option<PathBuf>,
     /// Physics time step in seconds (at most 1/240).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub physics_dt: Option<f64>,
     /// Rapier solver iterations per physics step (rapier's substeps; accuracy
     /// against speed) [default: 4].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub solver_iterations: Option<usize>,
     /// Write an MCAP log: learning channels, and the best swing as a Foxglove 3-D scene.
     #[arg(long)]

@@ -140,7 +140,8 @@ fn bad_input_is_a_one_line_error_without_output() {
         &["compare", "--rollouts", "5", "--batch", "20", "--out", o],
         "budget",
     );
-    fails_with(&["compare", "--sigma=-1", "--out", o], "");
+    fails_with(&["compare", "--sigma=-1", "--out", o], "invalid sigma");
+    fails_with(&["compare", "--sigma", "-0.5", "--out", o], "invalid sigma");
     // Usage errors come from clap (exit code 2, with a usage hint).
     let bad = motorskill()
         .args(["compare", "--estimators", "sgd", "--out", o])

@@ -397,6 +397,8 @@ fn bad_input_is_one_line_exit_2_and_writes_nothing() {
         (rollout(&["--theta", &p("missing.json")]), "cannot read"),
         (rollout(&["--sigma", "0"]), "sigma"),
         (rollout(&["--sigma=-1"]), "sigma"),
+        (rollout(&["--sigma", "-1"]), "invalid sigma"),
+        (rollout(&["--rho", "-2"]), "needs --sigma"),
         (
             rollout(&["--out", &format!("{nowhere}/o.csv")]),
             "cannot write",
@@ -422,6 +424,11 @@ fn bad_input_is_one_line_exit_2_and_writes_nothing() {
             "cannot create log",
         ),
         (plain(&["learn", "--rollouts=-3"]), "invalid value"),
+        (plain(&["learn", "--rollouts", "-3"]), "invalid value"),
+        (
+            plain(&["learn", "--step-size", "-0.5"]),
+            "invalid step-size",
+        ),
     ];
     for (args, needle) in &cases {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
