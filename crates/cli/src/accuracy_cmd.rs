@@ -25,6 +25,10 @@ pub struct AccuracyArgs {
     /// Rollouts per estimate M (comma-separated; each at least K + 1 = 11).
     #[arg(long, value_delimiter = ',', default_values_t = [15, 150, 1500], allow_hyphen_values = true)]
     pub batch: Vec<usize>,
+    /// Also measure eNAC-tv with N piecewise-constant time-variant baselines
+    /// instead of one per step (Section 4.3.2), shown as `enac-tv/N`.
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub tv_segments: Option<usize>,
     /// Seeds per batch size (0, 1, …); the table shows medians.
     #[arg(long, default_value_t = 11, allow_negative_numbers = true)]
     pub seeds: u64,
@@ -43,7 +47,13 @@ pub fn run(args: &AccuracyArgs) -> Result<()> {
     }
     init_threads(args.threads);
     let bench = Benchmark::new(args.policy, args.task)?;
-    let rows = accuracy(&bench, args.sigma, &args.batch, args.seeds)?;
+    let rows = accuracy(
+        &bench,
+        args.sigma,
+        &args.batch,
+        args.seeds,
+        args.tv_segments,
+    )?;
     if args.json {
         let v = serde_json::json!({
             "policy": args.policy.name(),
@@ -56,7 +66,7 @@ pub fn run(args: &AccuracyArgs) -> Result<()> {
     } else {
         println!(
             "{} {}, σ = {}, at θ0: median over {} seeds of one estimate's error against the exact \
-             gradient (reinforce, gpomdp) or exact natural gradient (enac, enac-tv)",
+             gradient (reinforce, gpomdp) or exact natural gradient (enac, enac-tv, enac-tv/N)",
             args.policy, args.task, args.sigma, args.seeds
         );
         println!();

@@ -66,6 +66,35 @@ fn errors_match_benchmarks_and_fall_with_the_batch_size() {
     }
 }
 
+/// `--tv-segments S` (one segment per step) is the literal Table 6 row, bit
+/// for bit; fewer segments give their own row.
+#[test]
+fn time_segments_add_a_row_and_s_segments_are_the_literal_table() {
+    let v = json_out(&[
+        "accuracy",
+        "--batch",
+        "15",
+        "--seeds",
+        "3",
+        "--tv-segments",
+        "201",
+        "--json",
+    ]);
+    assert_eq!(error_of(&v, "enac-tv/201", 15), error_of(&v, "enac-tv", 15));
+    let v = json_out(&[
+        "accuracy",
+        "--batch",
+        "15",
+        "--seeds",
+        "3",
+        "--tv-segments",
+        "20",
+        "--json",
+    ]);
+    assert!(error_of(&v, "enac-tv/20", 15).is_finite());
+    assert_eq!(v["rows"].as_array().unwrap().len(), 5);
+}
+
 #[test]
 fn same_result_for_any_thread_count() {
     let run = |threads: &str| {
@@ -91,4 +120,6 @@ fn bad_input_is_one_line_exit_2() {
     fails_with(&["accuracy", "--sigma=-1"], "sigma");
     fails_with(&["accuracy", "--batch=-3"], "invalid value");
     fails_with(&["accuracy", "--policy", "arm"], "unknown policy");
+    fails_with(&["accuracy", "--tv-segments", "0"], "time segments");
+    fails_with(&["accuracy", "--tv-segments", "202"], "1..=S");
 }

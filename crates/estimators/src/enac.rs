@@ -22,15 +22,20 @@ pub const DEFAULT_MAX_CONDITION: f64 = 1e12;
 /// The options both eNAC estimators share (regularisation of the Fisher
 /// solve, its condition limit, an optional block-diagonal Fisher matrix), with
 /// their builder methods. The struct's documentation opens the invocation;
-/// `$blocks_doc` documents `block_diagonal`.
+/// `$blocks_doc` documents `block_diagonal`; further `field: Type = default`
+/// entries add fields of that estimator alone.
 macro_rules! natural_estimator {
-    ($(#[$meta:meta])* $name:ident, $blocks_doc:literal) => {
+    (
+        $(#[$meta:meta])* $name:ident, $blocks_doc:literal
+        $(, $field:ident: $ty:ty = $default:expr)*
+    ) => {
         $(#[$meta])*
         #[derive(Debug, Clone, PartialEq)]
         pub struct $name {
             regularization: Regularization,
             max_condition: f64,
             blocks: Option<Vec<usize>>,
+            $($field: $ty,)*
         }
 
         impl Default for $name {
@@ -39,6 +44,7 @@ macro_rules! natural_estimator {
                     regularization: Regularization::None,
                     max_condition: DEFAULT_MAX_CONDITION,
                     blocks: None,
+                    $($field: $default,)*
                 }
             }
         }
@@ -403,6 +409,16 @@ struct Table6 {
     cond: Cond1,
 }
 
+/// Steps `(first, count)` of each of `n` equal segments of `s` steps.
+fn segments(s: usize, n: usize) -> Vec<(usize, usize)> {
+    (0..n)
+        .map(|j| (j * s / n, (j + 1) * s / n - j * s / n))
+        .collect()
+}
+
+/// Table 6 for one block, with one baseline per step or, with `segments`,
+/// the orthonormal piecewise-constant baselines of [`EnacTv::time_segments`]
+/// (the returned `b` is then expanded to one value per step).
 fn table6(
     batch: &RolloutBatch,
     full: &[f64],
@@ -410,10 +426,57 @@ fn table6(
     n: usize,
     reg: &Regularization,
     max_condition: f64,
+    segments: Option<&[(usize, usize)]>,
+) -> Result<Table6, EstimatorError> {
+    let Some(segs) = segments else {
+        return table6_solve(
+            batch,
+            full,
+            (off, n),
+            (batch.cumulative_sum(), batch.weighted_reward_sum()),
+            reg,
+            max_condition,
+        );
+    };
+    let k = batch.num_params();
+    let (phi, rbar) = (batch.cumulative_sum(), batch.weighted_reward_sum());
+    let mut phi_x = vec![0.0; segs.len() * k];
+    let mut rbar_x = vec![0.0; segs.len()];
+    for (j, &(first, len)) in segs.iter().enumerate() {
+        let chi = 1.0 / (len as f64).sqrt();
+        for h in first..first + len {
+            axpy(
+                &mut phi_x[j * k..(j + 1) * k],
+                chi,
+                &phi[h * k..(h + 1) * k],
+            );
+            rbar_x[j] += chi * rbar[h];
+        }
+    }
+    let mut sol = table6_solve(batch, full, (off, n), (&phi_x, &rbar_x), reg, max_condition)?;
+    // b_h = χ_j(h) β_j on the steps of segment j.
+    let mut b = Vec::with_capacity(batch.num_steps());
+    for (&(_, len), beta) in segs.iter().zip(&sol.b) {
+        b.extend(std::iter::repeat_n(beta / (len as f64).sqrt(), len));
+    }
+    sol.b = b;
+    Ok(sol)
+}
+
+/// The lines of Table 6 for the block `(off, n)` of the parameters, with
+/// `(Φ, r̄)` given: Φ as S' rows of K (stride K), r̄ of length S'.
+fn table6_solve(
+    batch: &RolloutBatch,
+    full: &[f64],
+    (off, n): (usize, usize),
+    (phi_all, rbar): (&[f64], &[f64]),
+    reg: &Regularization,
+    max_condition: f64,
 ) -> Result<Table6, EstimatorError> {
     const F_NAME: &str = "Fisher matrix F (Table 6 line 4)";
     const G_NAME: &str = "M·F − ΦΦᵀ (Table 6 line 7)";
-    let (k, s, m) = (batch.num_params(), batch.num_steps(), batch.len());
+    let (k, m) = (batch.num_params(), batch.len());
+    let s = rbar.len();
     let mf = m as f64;
     // The other sums are kept by the batch, accumulated at push time.
     // Line 4: F = Σ_m Σ_k c_k ψ_kᵀ (this block of the K×K sum `full`).
@@ -423,7 +486,6 @@ fn table6(
         col.copy_from_slice(&full[src..src + n]);
     }
     // Line 6: Φ = [φ_0 … φ_H], φ_h = Σ_m c_h: rows of the S×K sum, stride K.
-    let phi_all = batch.cumulative_sum();
     let phi_row = |step: usize| &phi_all[step * k + off..step * k + off + n];
     // Line 5: g = Σ_m Σ_k c_k a_k r_k.  Line 7: r̄_h = Σ_m a_h r_h.
     let mut g = vec![0.0; n];
@@ -432,7 +494,6 @@ fn table6(
             *gi += v;
         }
     }
-    let rbar = batch.weighted_reward_sum();
     check_finite_matrix(&f, F_NAME)?;
     let fisher: Vec<f64> = f.iter().map(|v| v / mf).collect();
     let phi_t = |x: &[f64], out: &mut [f64]| {
@@ -557,7 +618,23 @@ natural_estimator! {
     /// costs O(M·S·K² + K³).
     EnacTv,
     "Block-diagonal Fisher matrix: each block is its own Table 6 problem
-    with its own S baselines."
+    with its own S baselines.",
+    segments: Option<usize> = None
+}
+
+impl EnacTv {
+    /// Fewer time-variant basis functions (Section 4.3.2): instead of one
+    /// baseline per step, `n` piecewise-constant ones on equal segments of
+    /// the S steps (segment j covers steps ⌊jS/n⌋ … ⌊(j+1)S/n⌋ − 1). They
+    /// enter Table 6 orthonormalised, as χ_j = 1/√L_j on a segment of L_j
+    /// steps: Φ becomes ΦX and r̄ becomes Xᵀr̄ with X = [χ_0 … χ_{n−1}], so
+    /// Q is n×n and the lines of Table 6 stay as they are. `n` = S is the
+    /// literal table (bit for bit); `n` must lie in 1..=S.
+    #[must_use]
+    pub fn time_segments(mut self, n: usize) -> Self {
+        self.segments = Some(n);
+        self
+    }
 }
 
 impl GradientEstimator for EnacTv {
@@ -591,6 +668,17 @@ impl GradientEstimator for EnacTv {
         let mut j0 = 0.0;
         let mut cond: Option<Cond1> = None;
         let mut off = 0;
+        let segs = match self.segments {
+            None => None,
+            Some(n) if (1..=batch.num_steps()).contains(&n) => Some(segments(batch.num_steps(), n)),
+            Some(n) => {
+                return Err(EstimatorError::InvalidParameter {
+                    name: "time segments",
+                    value: n as f64,
+                    reason: "must lie in 1..=S, the number of steps",
+                });
+            }
+        };
         let full = batch.tv_fisher_sum();
         for &n in &blocks {
             check_rollouts("enac-tv", &self.regularization, m, n)?;
@@ -601,6 +689,7 @@ impl GradientEstimator for EnacTv {
                 n,
                 &self.regularization,
                 self.max_condition,
+                segs.as_deref(),
             )?;
             gradient.extend_from_slice(&sol.w);
             j0 += sol.b.iter().sum::<f64>();

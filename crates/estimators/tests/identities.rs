@@ -210,6 +210,67 @@ proptest! {
         got.extend_from_slice(&est.baselines);
         prop_assert!(rel_err(&got, &want) < 1e-9, "{:?} vs {:?}", got, want);
     }
+
+    #[test]
+    fn segmented_enac_tv_equals_the_direct_solve_with_fewer_baselines(k in 1usize..5, s in 1usize..12, seg in 1usize..12, extra in 0usize..10, seed in any::<u64>(), weighted in any::<bool>()) {
+        let nseg = seg.min(s);
+        let m = 2 * (k + 1) + extra;
+        let batch = random_batch(k, s, m, seed, weighted);
+        let est = EnacTv::new().time_segments(nseg).estimate(&batch).unwrap();
+        // Segment of each step and the orthonormal basis value χ there.
+        let seg_of = |step: usize| (0..nseg).find(|&j| step < (j + 1) * s / nseg).unwrap();
+        let len = |j: usize| (j + 1) * s / nseg - j * s / nseg;
+        let chi = |step: usize| 1.0 / (len(seg_of(step)) as f64).sqrt();
+        // [[F, ΦX], [(ΦX)ᵀ, M I]] [w; β] = [g; Xᵀr̄] (Section 4.3.2).
+        let n = k + nseg;
+        let mut a = Mat::<f64>::zeros(n, n);
+        let mut rhs = Mat::<f64>::zeros(n, 1);
+        for r in 0..m {
+            let c = batch.cumulative_scores(r);
+            let psi = batch.scores(r);
+            let ar = batch.weighted_rewards(r);
+            for step in 0..s {
+                let (j, x) = (seg_of(step), chi(step));
+                for i in 0..k {
+                    for l in 0..k {
+                        a[(i, l)] += c[step * k + i] * psi[step * k + l];
+                    }
+                    a[(i, k + j)] += c[step * k + i] * x;
+                    a[(k + j, i)] += c[step * k + i] * x;
+                    rhs[(i, 0)] += c[step * k + i] * ar[step];
+                }
+                rhs[(k + j, 0)] += x * ar[step];
+            }
+        }
+        for j in 0..nseg {
+            a[(k + j, k + j)] = m as f64;
+        }
+        let x = a.partial_piv_lu().solve(&rhs);
+        let mut want: Vec<f64> = (0..k).map(|i| x[(i, 0)]).collect();
+        want.extend((0..s).map(|step| chi(step) * x[(k + seg_of(step), 0)]));
+        let mut got = est.gradient.clone();
+        got.extend_from_slice(&est.baselines);
+        prop_assert!(rel_err(&got, &want) < 1e-9, "{:?} vs {:?}", got, want);
+    }
+}
+
+#[test]
+fn one_segment_per_step_is_the_literal_table6_bit_for_bit() {
+    for seed in 0..20 {
+        let (k, s) = (3, 9);
+        let batch = random_batch(k, s, 2 * (k + 1) + seed as usize % 5, seed, seed % 2 == 0);
+        let literal = EnacTv::new().estimate(&batch).unwrap();
+        let segmented = EnacTv::new().time_segments(s).estimate(&batch).unwrap();
+        assert_eq!(literal, segmented, "seed {seed}");
+    }
+    let batch = random_batch(2, 5, 8, 1, false);
+    for bad in [0, 6] {
+        let err = EnacTv::new()
+            .time_segments(bad)
+            .estimate(&batch)
+            .unwrap_err();
+        assert!(err.to_string().contains("time segments"), "{err}");
+    }
 }
 
 #[test]

@@ -12,7 +12,9 @@
 //! variance part of what each estimator costs, which the noise-free analysis
 //! of [`crate::conditioning`] leaves out.
 
-use motorskill_estimators::{EstimatorError, EstimatorKind, Regularization, RolloutBatch};
+use motorskill_estimators::{
+    EnacTv, EstimatorError, EstimatorKind, GradientEstimator, Regularization, RolloutBatch,
+};
 use motorskill_primitives::exploration::Exploration;
 use motorskill_primitives::rollout::Rollout;
 use nalgebra::{DMatrix, DVector};
@@ -22,6 +24,9 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 use crate::benchmark::{Benchmark, TaskError};
+
+/// A boxed estimator of any kind.
+type Boxed = Box<dyn GradientEstimator + Send + Sync>;
 
 /// The estimators [`accuracy`] measures, in the paper's order.
 pub const ESTIMATORS: [EstimatorKind; 4] = [
@@ -36,8 +41,8 @@ pub const ESTIMATORS: [EstimatorKind; 4] = [
 pub struct AccuracyRow {
     /// Rollouts per estimate M.
     pub batch: usize,
-    /// Estimator name.
-    pub estimator: &'static str,
+    /// Estimator name (`enac-tv/N` for eNAC-tv with N time segments).
+    pub estimator: String,
     /// Median of ‖ĝ − g‖/‖g‖, g the exact (natural) gradient.
     pub relative_error: f64,
     /// Median cosine between ĝ and g.
@@ -55,7 +60,7 @@ pub enum AccuracyError {
         /// The batch size given.
         batch: usize,
         /// The estimator that needs more.
-        estimator: &'static str,
+        estimator: String,
         /// Its minimum.
         min: usize,
     },
@@ -93,30 +98,48 @@ pub fn exact_natural_gradient(
 
 /// Medians over `seeds` seeds (0, 1, …) of each estimator's error at θ0 with
 /// white exploration `sigma`, for each batch size. Seed s draws its batch of
-/// size M from `ChaCha8Rng::seed_from_u64(s)`; all four estimators see the
-/// same batch. Rows: batch sizes in the given order, estimators as
-/// [`ESTIMATORS`]. The result does not depend on the number of threads.
+/// size M from `ChaCha8Rng::seed_from_u64(s)`; all estimators see the same
+/// batch. Rows: batch sizes in the given order, estimators as
+/// [`ESTIMATORS`], then, with `tv_segments` = Some(N), eNAC-tv with N time
+/// segments ([`EnacTv::time_segments`], Section 4.3.2) as `enac-tv/N`. The
+/// result does not depend on the number of threads.
 pub fn accuracy(
     bench: &Benchmark,
     sigma: f64,
     batches: &[usize],
     seeds: u64,
+    tv_segments: Option<usize>,
 ) -> Result<Vec<AccuracyRow>, AccuracyError> {
     if seeds == 0 {
         return Err(AccuracyError::NoSeeds);
     }
     let k = bench.num_params();
-    let estimators: Vec<_> = ESTIMATORS
+    // (name, compared with the natural gradient, estimator)
+    let mut estimators: Vec<(String, bool, Boxed)> = ESTIMATORS
         .iter()
-        .map(|e| (e.name(), e.build_with(Regularization::None)))
+        .map(|e| {
+            let natural = matches!(e, EstimatorKind::Enac | EstimatorKind::EnacTv);
+            (
+                e.name().to_string(),
+                natural,
+                e.build_with(Regularization::None),
+            )
+        })
         .collect();
+    if let Some(n) = tv_segments {
+        estimators.push((
+            format!("enac-tv/{n}"),
+            true,
+            Box::new(EnacTv::new().time_segments(n)),
+        ));
+    }
     for &batch in batches {
-        for (name, est) in &estimators {
+        for (name, _, est) in &estimators {
             let min = est.min_rollouts(k);
             if batch < min {
                 return Err(AccuracyError::BatchTooSmall {
                     batch,
-                    estimator: name,
+                    estimator: name.clone(),
                     min,
                 });
             }
@@ -141,13 +164,8 @@ pub fn accuracy(
                 }
                 estimators
                     .iter()
-                    .zip(ESTIMATORS)
-                    .map(|((_, est), kind)| {
-                        let exact = if matches!(kind, EstimatorKind::Enac | EstimatorKind::EnacTv) {
-                            &natural
-                        } else {
-                            &vanilla
-                        };
+                    .map(|(_, is_natural, est)| {
+                        let exact = if *is_natural { &natural } else { &vanilla };
                         let e = DVector::from_vec(est.estimate(&data)?.gradient);
                         Ok((
                             (&e - exact).norm() / exact.norm(),
@@ -157,12 +175,12 @@ pub fn accuracy(
                     .collect()
             })
             .collect::<Result<_, AccuracyError>>()?;
-        for (i, (name, _)) in estimators.iter().enumerate() {
+        for (i, (name, _, _)) in estimators.iter().enumerate() {
             let mut err: Vec<f64> = per_seed.iter().map(|s| s[i].0).collect();
             let mut cos: Vec<f64> = per_seed.iter().map(|s| s[i].1).collect();
             rows.push(AccuracyRow {
                 batch,
-                estimator: name,
+                estimator: name.clone(),
                 relative_error: median(&mut err),
                 cosine: median(&mut cos),
             });
