@@ -70,27 +70,21 @@ fn errors_match_benchmarks_and_fall_with_the_batch_size() {
 /// for bit; fewer segments give their own row.
 #[test]
 fn time_segments_add_a_row_and_s_segments_are_the_literal_table() {
-    let v = json_out(&[
-        "accuracy",
-        "--batch",
-        "15",
-        "--seeds",
-        "3",
-        "--tv-segments",
-        "201",
-        "--json",
-    ]);
+    let run = |segments: &str| {
+        json_out(&[
+            "accuracy",
+            "--batch",
+            "15",
+            "--seeds",
+            "3",
+            "--tv-segments",
+            segments,
+            "--json",
+        ])
+    };
+    let v = run("201");
     assert_eq!(error_of(&v, "enac-tv/201", 15), error_of(&v, "enac-tv", 15));
-    let v = json_out(&[
-        "accuracy",
-        "--batch",
-        "15",
-        "--seeds",
-        "3",
-        "--tv-segments",
-        "20",
-        "--json",
-    ]);
+    let v = run("20");
     assert!(error_of(&v, "enac-tv/20", 15).is_finite());
     assert_eq!(v["rows"].as_array().unwrap().len(), 5);
 }

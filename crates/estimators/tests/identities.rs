@@ -68,6 +68,44 @@ fn regression(batch: &RolloutBatch, ridge: f64) -> (Vec<f64>, f64) {
 
 /// Fixed-seed proptest settings: the same cases on every run and machine
 /// (a failure is reproducible from the test alone; nothing is persisted).
+/// [w; b] of Table 6 by one dense solve of its normal equations with sums,
+/// [[F, ΦX], [(ΦX)ᵀ, M I]] [w; β] = [g; Xᵀr̄], and b = Xβ per step, for `nseg`
+/// equal segments with the orthonormal piecewise-constant basis X of
+/// Section 4.3.2 (`nseg` = S: X = I, the literal table).
+fn direct_table6(batch: &RolloutBatch, nseg: usize) -> Vec<f64> {
+    let (k, s, m) = (batch.num_params(), batch.num_steps(), batch.len());
+    let seg_of = |step: usize| (0..nseg).find(|&j| step < (j + 1) * s / nseg).unwrap();
+    let len = |j: usize| (j + 1) * s / nseg - j * s / nseg;
+    let chi = |step: usize| 1.0 / (len(seg_of(step)) as f64).sqrt();
+    let n = k + nseg;
+    let mut a = Mat::<f64>::zeros(n, n);
+    let mut rhs = Mat::<f64>::zeros(n, 1);
+    for r in 0..m {
+        let c = batch.cumulative_scores(r);
+        let psi = batch.scores(r);
+        let ar = batch.weighted_rewards(r);
+        for step in 0..s {
+            let (j, x) = (seg_of(step), chi(step));
+            for i in 0..k {
+                for l in 0..k {
+                    a[(i, l)] += c[step * k + i] * psi[step * k + l];
+                }
+                a[(i, k + j)] += c[step * k + i] * x;
+                a[(k + j, i)] += c[step * k + i] * x;
+                rhs[(i, 0)] += c[step * k + i] * ar[step];
+            }
+            rhs[(k + j, 0)] += x * ar[step];
+        }
+    }
+    for j in 0..nseg {
+        a[(k + j, k + j)] = m as f64;
+    }
+    let x = a.partial_piv_lu().solve(&rhs);
+    let mut out: Vec<f64> = (0..k).map(|i| x[(i, 0)]).collect();
+    out.extend((0..s).map(|step| chi(step) * x[(k + seg_of(step), 0)]));
+    out
+}
+
 fn config(cases: u32) -> ProptestConfig {
     ProptestConfig {
         cases,
@@ -181,31 +219,7 @@ proptest! {
         let m = 2 * (k + 1) + extra;
         let batch = random_batch(k, s, m, seed, weighted);
         let est = EnacTv::new().estimate(&batch).unwrap();
-        // Build [[F, Φ], [Φᵀ, M I]] [w; b] = [g; r̄] with sums (Table 6).
-        let n = k + s;
-        let mut a = Mat::<f64>::zeros(n, n);
-        let mut rhs = Mat::<f64>::zeros(n, 1);
-        for r in 0..m {
-            let c = batch.cumulative_scores(r);
-            let psi = batch.scores(r);
-            let ar = batch.weighted_rewards(r);
-            for step in 0..s {
-                for i in 0..k {
-                    for j in 0..k {
-                        a[(i, j)] += c[step * k + i] * psi[step * k + j];
-                    }
-                    a[(i, k + step)] += c[step * k + i];
-                    a[(k + step, i)] += c[step * k + i];
-                    rhs[(i, 0)] += c[step * k + i] * ar[step];
-                }
-                rhs[(k + step, 0)] += ar[step];
-            }
-        }
-        for step in 0..s {
-            a[(k + step, k + step)] = m as f64;
-        }
-        let x = a.partial_piv_lu().solve(&rhs);
-        let want: Vec<f64> = (0..n).map(|i| x[(i, 0)]).collect();
+        let want = direct_table6(&batch, s);
         let mut got = est.gradient.clone();
         got.extend_from_slice(&est.baselines);
         prop_assert!(rel_err(&got, &want) < 1e-9, "{:?} vs {:?}", got, want);
@@ -217,37 +231,7 @@ proptest! {
         let m = 2 * (k + 1) + extra;
         let batch = random_batch(k, s, m, seed, weighted);
         let est = EnacTv::new().time_segments(nseg).estimate(&batch).unwrap();
-        // Segment of each step and the orthonormal basis value χ there.
-        let seg_of = |step: usize| (0..nseg).find(|&j| step < (j + 1) * s / nseg).unwrap();
-        let len = |j: usize| (j + 1) * s / nseg - j * s / nseg;
-        let chi = |step: usize| 1.0 / (len(seg_of(step)) as f64).sqrt();
-        // [[F, ΦX], [(ΦX)ᵀ, M I]] [w; β] = [g; Xᵀr̄] (Section 4.3.2).
-        let n = k + nseg;
-        let mut a = Mat::<f64>::zeros(n, n);
-        let mut rhs = Mat::<f64>::zeros(n, 1);
-        for r in 0..m {
-            let c = batch.cumulative_scores(r);
-            let psi = batch.scores(r);
-            let ar = batch.weighted_rewards(r);
-            for step in 0..s {
-                let (j, x) = (seg_of(step), chi(step));
-                for i in 0..k {
-                    for l in 0..k {
-                        a[(i, l)] += c[step * k + i] * psi[step * k + l];
-                    }
-                    a[(i, k + j)] += c[step * k + i] * x;
-                    a[(k + j, i)] += c[step * k + i] * x;
-                    rhs[(i, 0)] += c[step * k + i] * ar[step];
-                }
-                rhs[(k + j, 0)] += x * ar[step];
-            }
-        }
-        for j in 0..nseg {
-            a[(k + j, k + j)] = m as f64;
-        }
-        let x = a.partial_piv_lu().solve(&rhs);
-        let mut want: Vec<f64> = (0..k).map(|i| x[(i, 0)]).collect();
-        want.extend((0..s).map(|step| chi(step) * x[(k + seg_of(step), 0)]));
+        let want = direct_table6(&batch, nseg);
         let mut got = est.gradient.clone();
         got.extend_from_slice(&est.baselines);
         prop_assert!(rel_err(&got, &want) < 1e-9, "{:?} vs {:?}", got, want);
