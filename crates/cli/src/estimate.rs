@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use motorskill_estimators::batch_file::{BatchFile, read_batch_file};
-use motorskill_estimators::{Estimate, EstimatorKind, FiniteDifference, Regularization};
+use motorskill_estimators::{
+    EnacTv, Estimate, EstimatorKind, FiniteDifference, GradientEstimator, Regularization,
+};
 
 /// Arguments of `motorskill estimate`.
 #[derive(Debug, Args)]
@@ -33,6 +35,10 @@ pub struct EstimateArgs {
     /// Pseudo-inverse with relative cut-off RCOND (fd, enac, enac-tv).
     #[arg(long, value_name = "RCOND", allow_negative_numbers = true)]
     pub pinv: Option<f64>,
+    /// enac-tv only: N piecewise-constant time-variant baselines instead of
+    /// one per step (Section 4.3.2).
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub tv_segments: Option<usize>,
 }
 
 /// Runs `motorskill estimate`.
@@ -42,20 +48,32 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         (None, Some(rcond)) => Regularization::PseudoInverse { rcond },
         (None, None) => Regularization::None,
     };
+    if args.tv_segments.is_some() && args.estimator != EstimatorKind::EnacTv {
+        bail!(
+            "--tv-segments is for enac-tv only (time-variant baselines), not {}",
+            args.estimator
+        );
+    }
     let file = read_batch_file(&args.input)
         .with_context(|| format!("reading {}", args.input.display()))?;
     let kind = args.estimator;
-    let est = match (kind, file) {
-        (EstimatorKind::Fd, BatchFile::Perturbations(p)) => FiniteDifference::new()
+    let est = match (kind, file, args.tv_segments) {
+        (EstimatorKind::Fd, BatchFile::Perturbations(p), _) => FiniteDifference::new()
             .regularization(reg)
             .estimate_fd(&p.perturbations, &p.returns),
-        (EstimatorKind::Fd, BatchFile::Rollouts(_)) => {
+        (EstimatorKind::Fd, BatchFile::Rollouts(_), _) => {
             bail!("estimator fd needs a perturbations file ({{\"perturbations\": ..., \"returns\": ...}}, SPEC 3.1)")
         }
-        (k, BatchFile::Perturbations(_)) => {
+        (k, BatchFile::Perturbations(_), _) => {
             bail!("estimator {k} needs a rollouts file ({{\"rollouts\": [...]}}, SPEC 3.1)")
         }
-        (k, BatchFile::Rollouts(batch)) => k.build_with(reg).estimate(&batch),
+        (EstimatorKind::EnacTv, BatchFile::Rollouts(batch), Some(n)) => {
+            EnacTv::new()
+                .regularization(reg)
+                .time_segments(n)
+                .estimate(&batch)
+        }
+        (k, BatchFile::Rollouts(batch), _) => k.build_with(reg).estimate(&batch),
     }
     .with_context(|| format!("estimator {kind}"))?;
     if args.json {

@@ -65,6 +65,11 @@ pub struct LearnArgs {
     /// Tikhonov λ for the Fisher solve [default: 0, the literal tables].
     #[arg(long, allow_negative_numbers = true)]
     pub ridge: Option<f64>,
+    /// enac-tv only: N piecewise-constant time-variant baselines instead of
+    /// one per step (Section 4.3.2) [default: one per step, the literal
+    /// Table 6].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub tv_segments: Option<usize>,
     /// Worker threads, 0 = all cores (results do not depend on it) [default: 0].
     #[arg(long, allow_negative_numbers = true)]
     pub threads: Option<usize>,
@@ -95,6 +100,7 @@ impl LearnArgs {
             pegasus: self.pegasus.then_some(true),
             fd_delta: self.fd_delta,
             ridge: self.ridge,
+            tv_segments: self.tv_segments,
             threads: self.threads,
         }
     }

@@ -67,6 +67,10 @@ pub struct RunSettings {
     pub fd_delta: f64,
     /// Tikhonov λ added to the averaged Fisher matrix (0 = the literal tables).
     pub ridge: f64,
+    /// enac-tv only: piecewise-constant time-variant baselines (Section
+    /// 4.3.2); absent = one per step, the literal Table 6.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tv_segments: Option<usize>,
     /// Worker threads (0 = all cores). Does not change results.
     pub threads: usize,
 }
@@ -101,6 +105,8 @@ pub struct PartialSettings {
     pub fd_delta: Option<f64>,
     /// See [`RunSettings::ridge`].
     pub ridge: Option<f64>,
+    /// See [`RunSettings::tv_segments`].
+    pub tv_segments: Option<usize>,
     /// See [`RunSettings::threads`].
     pub threads: Option<usize>,
 }
@@ -121,8 +127,21 @@ impl PartialSettings {
             ($($f:ident),*) => { $( if other.$f.is_some() { self.$f = other.$f.clone(); } )* };
         }
         take!(
-            policy, task, estimator, batch, rollouts, sigma, rho, step, step_size, seed, pegasus,
-            fd_delta, ridge, threads
+            policy,
+            task,
+            estimator,
+            batch,
+            rollouts,
+            sigma,
+            rho,
+            step,
+            step_size,
+            seed,
+            pegasus,
+            fd_delta,
+            ridge,
+            tv_segments,
+            threads
         );
         self
     }
@@ -237,6 +256,7 @@ impl RunSettings {
             pegasus: p.pegasus.unwrap_or(false),
             fd_delta: p.fd_delta.unwrap_or(default_fd_delta(policy)),
             ridge: p.ridge.unwrap_or(0.0),
+            tv_segments: p.tv_segments,
             threads: p.threads.unwrap_or(0),
         };
         s.learn_config()?;
@@ -283,6 +303,7 @@ impl RunSettings {
             } else {
                 Regularization::None
             },
+            tv_segments: self.tv_segments,
         })
     }
 }

@@ -167,6 +167,7 @@ pub fn run(args: &TballArgs) -> Result<()> {
         pegasus: false,
         fd_delta: 1.0,
         regularization: Regularization::None,
+        tv_segments: None,
     };
     base.validate(&task)?;
     let settings = serde_json::json!({

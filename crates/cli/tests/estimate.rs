@@ -38,6 +38,55 @@ fn enac_json_recovers_the_linear_return() {
     assert_eq!(v.as_object().unwrap().len(), 2);
 }
 
+/// `--tv-segments S` is the literal enac-tv; fewer need enac-tv.
+#[test]
+fn enac_tv_time_segments() {
+    let dir = tempfile::tempdir().unwrap();
+    // Four rollouts, K = 1, S = 3.
+    let f = write(
+        &dir,
+        "tv.json",
+        r#"{"rollouts": [
+  {"scores": [[1.0], [0.5], [-0.2]], "rewards": [1.0, 2.0, 0.5]},
+  {"scores": [[-0.5], [0.3], [0.9]], "rewards": [0.2, 1.5, 2.5]},
+  {"scores": [[0.2], [-1.0], [0.4]], "rewards": [0.7, 0.1, 1.0]},
+  {"scores": [[0.8], [0.6], [-0.7]], "rewards": [1.2, 2.2, 0.3]}
+]}"#,
+    );
+    let f = f.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["estimate", "--estimator", "enac-tv", "--input", f, "--json"];
+        args.extend_from_slice(extra);
+        json_out(&args)
+    };
+    assert_eq!(run(&[]), run(&["--tv-segments", "3"]));
+    assert_ne!(run(&[]), run(&["--tv-segments", "1"]));
+    fails_with(
+        &[
+            "estimate",
+            "--estimator",
+            "enac",
+            "--input",
+            f,
+            "--tv-segments",
+            "2",
+        ],
+        "enac-tv only",
+    );
+    fails_with(
+        &[
+            "estimate",
+            "--estimator",
+            "enac-tv",
+            "--input",
+            f,
+            "--tv-segments",
+            "4",
+        ],
+        "time segments",
+    );
+}
+
 #[test]
 fn every_likelihood_ratio_estimator_runs_and_text_output_is_readable() {
     let dir = tempfile::tempdir().unwrap();

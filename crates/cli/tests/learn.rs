@@ -151,6 +151,41 @@ fn learn_is_identical_for_any_thread_count() {
     }
 }
 
+/// `--tv-segments` (Section 4.3.2): one segment per step is the literal
+/// enac-tv run, bit for bit; fewer segments learn too; also from TOML.
+#[test]
+fn learn_enac_tv_with_time_segments() {
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "learn",
+            "--estimator",
+            "enac-tv",
+            "--rollouts",
+            "150",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        json_out(&args)
+    };
+    let literal = run(&[]);
+    let same = run(&["--tv-segments", "201"]);
+    let fewer = run(&["--tv-segments", "20"]);
+    for key in ["final_gap", "final_return", "rollouts", "theta"] {
+        assert_eq!(literal[key], same[key], "{key}");
+    }
+    assert_ne!(literal["theta"], fewer["theta"]);
+    assert!(fewer["final_gap"].as_f64().unwrap().is_finite());
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("tv.toml");
+    std::fs::write(
+        &cfg,
+        "estimator = \"enac-tv\"\ntv_segments = 20\nrollouts = 150\n",
+    )
+    .unwrap();
+    let from_file = json_out(&["learn", "--config", cfg.to_str().unwrap(), "--json"]);
+    assert_eq!(from_file["theta"], fewer["theta"]);
+}
+
 #[test]
 fn learn_config_file_and_flags() {
     let dir = tempfile::tempdir().unwrap();
@@ -424,6 +459,11 @@ fn bad_input_is_one_line_exit_2_and_writes_nothing() {
             "cannot create log",
         ),
         (plain(&["learn", "--rollouts=-3"]), "invalid value"),
+        (plain(&["learn", "--tv-segments", "5"]), "only enac-tv"),
+        (
+            plain(&["learn", "--estimator", "enac-tv", "--tv-segments", "0"]),
+            "tv-segments",
+        ),
         (plain(&["learn", "--rollouts", "-3"]), "invalid value"),
         (
             plain(&["learn", "--step-size", "-0.5"]),

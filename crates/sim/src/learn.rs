@@ -197,6 +197,10 @@ pub struct LearnConfig {
     /// designs can be rank deficient, and the minimum-norm solution is then the
     /// natural reading of Eq. 13.
     pub regularization: Regularization,
+    /// `enac-tv` only: N piecewise-constant time-variant baselines instead of
+    /// one per step (Section 4.3.2, [`motorskill_estimators::EnacTv::time_segments`]);
+    /// `None` is the literal Table 6.
+    pub tv_segments: Option<usize>,
 }
 
 impl LearnConfig {
@@ -263,17 +267,46 @@ impl LearnConfig {
                 name: "regularization",
                 reason: e.to_string(),
             })?;
+        if let Some(n) = self.tv_segments {
+            if self.estimator != EstimatorKind::EnacTv {
+                return Err(LearnError::InvalidOption {
+                    name: "tv-segments",
+                    reason: format!(
+                        "only enac-tv has time-variant baselines, not {}",
+                        self.estimator
+                    ),
+                });
+            }
+            if !(1..=task.num_steps()).contains(&n) {
+                return Err(LearnError::InvalidOption {
+                    name: "tv-segments",
+                    reason: format!(
+                        "must lie in 1..={} (the steps of an episode), got {n}",
+                        task.num_steps()
+                    ),
+                });
+            }
+        }
         Ok(())
     }
 
     fn estimator_impl(&self, task: &dyn Task) -> Box<dyn GradientEstimator + Send + Sync> {
-        match (self.estimator, task.blocks()) {
-            (EstimatorKind::Enac, Some(blocks)) => Box::new(
+        match (self.estimator, task.blocks(), self.tv_segments) {
+            (EstimatorKind::Enac, Some(blocks), _) => Box::new(
                 motorskill_estimators::Enac::new()
                     .regularization(self.regularization)
                     .block_diagonal(blocks),
             ),
-            (kind, _) => kind.build_with(self.regularization),
+            (EstimatorKind::EnacTv, blocks, Some(n)) => {
+                let tv = motorskill_estimators::EnacTv::new()
+                    .regularization(self.regularization)
+                    .time_segments(n);
+                Box::new(match blocks {
+                    Some(b) => tv.block_diagonal(b),
+                    None => tv,
+                })
+            }
+            (kind, _, _) => kind.build_with(self.regularization),
         }
     }
 }

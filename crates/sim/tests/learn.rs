@@ -35,6 +35,7 @@ fn enac_config(seed: u64) -> LearnConfig {
         pegasus: false,
         fd_delta: 1.0,
         regularization: Regularization::None,
+        tv_segments: None,
     }
 }
 
@@ -388,6 +389,18 @@ fn bad_options_are_typed_errors() {
         ..base.clone()
     };
     assert!(names(go(bad_reg), "regularization"));
+    // Time segments: enac-tv only, 1..=S.
+    let segs = |estimator, n| LearnConfig {
+        estimator,
+        tv_segments: Some(n),
+        ..base.clone()
+    };
+    assert!(names(go(segs(EstimatorKind::Enac, 5)), "tv-segments"));
+    assert!(names(go(segs(EstimatorKind::EnacTv, 0)), "tv-segments"));
+    assert!(names(
+        go(segs(EstimatorKind::EnacTv, task.num_steps() + 1)),
+        "tv-segments"
+    ));
     // Only the two accepted runs explored (11 + 5 rollouts).
     assert_eq!(task.explores.load(Ordering::Relaxed), 16);
 }
