@@ -57,20 +57,10 @@ macro_rules! natural_estimator {
                 Self::default()
             }
 
-            /// Chooses the regularisation.
-            #[must_use]
-            pub fn regularization(mut self, reg: Regularization) -> Self {
-                self.regularization = reg;
-                self
-            }
-
-            /// Limit on the Fisher condition number without regularisation
-            /// (`f64::INFINITY` switches the check off).
-            #[must_use]
-            pub fn max_condition(mut self, limit: f64) -> Self {
-                self.max_condition = limit;
-                self
-            }
+            solver_setters!(
+                "Limit on the Fisher condition number without regularisation
+                (`f64::INFINITY` switches the check off)."
+            );
 
             #[doc = $blocks_doc]
             #[must_use]

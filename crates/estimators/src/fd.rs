@@ -139,19 +139,7 @@ impl FiniteDifference {
         Self::default()
     }
 
-    /// Chooses the regularisation.
-    #[must_use]
-    pub fn regularization(mut self, reg: Regularization) -> Self {
-        self.regularization = reg;
-        self
-    }
-
-    /// Limit on the condition number of D̃ᵀD̃ without regularisation.
-    #[must_use]
-    pub fn max_condition(mut self, limit: f64) -> Self {
-        self.max_condition = limit;
-        self
-    }
+    solver_setters!("Limit on the condition number of D̃ᵀD̃ without regularisation.");
 
     /// Eq. (13) from l×K row-major `perturbations` and their `returns` Ĵ_i.
     pub fn estimate_fd(

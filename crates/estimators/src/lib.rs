@@ -36,6 +36,28 @@
 //! # Ok::<(), motorskill_estimators::EstimatorError>(())
 //! ```
 
+/// The builder setters every solving estimator shares (fd, eNAC, eNAC-tv):
+/// `regularization` and `max_condition`, the latter documented by
+/// `$condition_doc`. Expands inside an `impl` block of a type with fields
+/// `regularization: Regularization` and `max_condition: f64`.
+macro_rules! solver_setters {
+    ($condition_doc:literal) => {
+        /// Chooses the regularisation.
+        #[must_use]
+        pub fn regularization(mut self, reg: Regularization) -> Self {
+            self.regularization = reg;
+            self
+        }
+
+        #[doc = $condition_doc]
+        #[must_use]
+        pub fn max_condition(mut self, limit: f64) -> Self {
+            self.max_condition = limit;
+            self
+        }
+    };
+}
+
 mod batch;
 pub mod batch_file;
 mod enac;
