@@ -7,8 +7,8 @@ use clap::Args;
 use motorskill_sim::accuracy::accuracy;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 
-use crate::learn::init_threads;
-use crate::optimum::{parse_policy, parse_task};
+use crate::settings::{parse_policy, parse_task};
+use crate::util::init_threads;
 
 /// Arguments of `motorskill accuracy`.
 #[derive(Debug, Args)]

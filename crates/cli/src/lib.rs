@@ -4,10 +4,12 @@
 
 pub mod accuracy_cmd;
 pub mod compare;
+pub mod constants;
 pub mod estimate;
 pub mod foxglove;
 pub mod learn;
 pub mod mcaplog;
+pub mod observers;
 pub mod optimum;
 pub mod output;
 pub mod plot_cmd;
@@ -16,6 +18,7 @@ pub mod rollout;
 pub mod settings;
 pub mod tball_cmd;
 pub mod tuning;
+pub mod util;
 
 /// An error and its causes as one line, `outer: cause: …`. A cause whose
 /// text is already part of the line (library errors often print their source

@@ -8,7 +8,8 @@ use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 use motorskill_sim::conditioning::{ExactAscent, conditioning};
 use serde_json::{Value, json};
 
-use crate::compare::THRESHOLDS;
+use crate::constants::THRESHOLDS;
+use crate::settings::{parse_policy, parse_task};
 
 /// Arguments of `motorskill optimum`.
 #[derive(Debug, Args)]
@@ -22,18 +23,6 @@ pub struct OptimumArgs {
     /// Print one JSON object {"j0", "j_star", "theta_star", "conditioning"}.
     #[arg(long)]
     pub json: bool,
-}
-
-/// Parses a policy name for clap.
-pub fn parse_policy(s: &str) -> Result<PolicyKind, String> {
-    s.parse()
-        .map_err(|e: motorskill_sim::benchmark::TaskError| e.to_string())
-}
-
-/// Parses a task name for clap.
-pub fn parse_task(s: &str) -> Result<TaskKind, String> {
-    s.parse()
-        .map_err(|e: motorskill_sim::benchmark::TaskError| e.to_string())
 }
 
 /// Runs `motorskill optimum`.

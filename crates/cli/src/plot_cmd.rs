@@ -21,9 +21,10 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use motorskill_sim::benchmark::{Benchmark, Movement, PolicyKind, TaskKind};
 
-use crate::compare::{DIVERGED_GAP, quantile};
+use crate::constants::DIVERGED_GAP;
 use crate::mcaplog::{LogContents, RunContents, TrajectoryRecord, read_log};
 use crate::plots::{Axes, MovementSeries, Panel, Series, learning_curves, movement_plot, xy_plot};
+use crate::util::quantile;
 
 /// Arguments of `motorskill plot`.
 #[derive(Debug, Args)]

@@ -10,8 +10,8 @@ use motorskill_primitives::rollout::Rollout;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 use motorskill_sim::learn::rollout_rng;
 
-use crate::optimum::{parse_policy, parse_task};
 use crate::output::{check_writable, write_atomic};
+use crate::settings::{parse_policy, parse_task};
 
 /// Arguments of `motorskill rollout`.
 #[derive(Debug, Args)]

@@ -308,6 +308,18 @@ impl RunSettings {
     }
 }
 
+/// Parses a policy name for clap.
+pub fn parse_policy(s: &str) -> Result<PolicyKind, String> {
+    s.parse()
+        .map_err(|e: motorskill_sim::benchmark::TaskError| e.to_string())
+}
+
+/// Parses a task name for clap.
+pub fn parse_task(s: &str) -> Result<TaskKind, String> {
+    s.parse()
+        .map_err(|e: motorskill_sim::benchmark::TaskError| e.to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

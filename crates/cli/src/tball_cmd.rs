@@ -22,11 +22,11 @@ use crate::foxglove::{
     SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3, add_frame_transforms_channel,
     add_scene_update_channel, write_frame_transforms, write_scene_update,
 };
-use crate::learn::{
-    InterruptObserver, LogObserver, ProgressObserver, init_threads, interrupt_flag,
-};
+use crate::learn::LogObserver;
 use crate::mcaplog::{JointStateRecord, RunLog};
+use crate::observers::{InterruptObserver, ProgressObserver, interrupt_flag};
 use crate::settings::StepKind;
+use crate::util::init_threads;
 
 /// Arguments of `motorskill tball`.
 #[derive(Debug, Args)]
