@@ -66,7 +66,7 @@ use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::constants::{DIVERGED_GAP, THRESHOLDS};
-use crate::mcaplog::{IterationRecord, RunLog, TrajectoryRecord};
+use crate::log::{IterationRecord, RunLog, TrajectoryRecord};
 use crate::output::write_atomic;
 use crate::settings::{PartialSettings, RunSettings, StepKind, parse_policy, parse_task};
 use crate::util::quantile;
@@ -991,7 +991,7 @@ fn compare_into(
         write_atomic(&p, text.as_bytes())?;
         files.push(p);
     }
-    let contents = crate::mcaplog::read_log(&mcap_path)?;
+    let contents = crate::log::read_log(&mcap_path)?;
     files.extend(crate::plot_cmd::figures_from_log(&contents, staging)?);
 
     let total = tune_rollouts + eval_rollouts;

@@ -1,7 +1,5 @@
 //! `motorskill learn`: one learning run of Table 1 on a 1-DOF benchmark.
 
-use std::collections::BTreeMap;
-use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -10,9 +8,9 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::Args;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
-use motorskill_sim::learn::{BenchmarkTask, IterationInfo, LearnResult, Observer, learn};
+use motorskill_sim::learn::{BenchmarkTask, LearnResult, Observer, learn};
 
-use crate::mcaplog::{IterationRecord, LogError, RunLog, TrajectoryRecord};
+use crate::log::{LogObserver, RunLog, TrajectoryRecord};
 use crate::observers::{InterruptObserver, ProgressObserver, interrupt_flag};
 use crate::settings::{PartialSettings, RunSettings, StepKind, parse_policy, parse_task};
 use crate::util::init_threads;
@@ -112,67 +110,6 @@ pub fn resolve_settings(args: &LearnArgs) -> Result<RunSettings> {
         None => PartialSettings::default(),
     };
     RunSettings::resolve(&base.overlay(&args.partial()))
-}
-
-/// Computes the named scalars of an iteration record.
-type ExtrasFn<'a> = Box<dyn Fn(&IterationInfo<'_>) -> BTreeMap<String, f64> + 'a>;
-
-/// Logs every update to an MCAP run log; remembers the first write error and
-/// stops the run on it.
-pub struct LogObserver<'a> {
-    log: &'a mut RunLog,
-    run: String,
-    /// The first error, if any.
-    pub error: Option<LogError>,
-    extras: ExtrasFn<'a>,
-}
-
-impl<'a> LogObserver<'a> {
-    /// Logs to `run` (topic prefix; "" for a single run).
-    pub fn new(log: &'a mut RunLog, run: &str) -> Self {
-        Self {
-            log,
-            run: run.to_string(),
-            error: None,
-            extras: Box::new(|_| BTreeMap::new()),
-        }
-    }
-
-    /// Adds named scalars to every iteration record.
-    pub fn with_extras(
-        mut self,
-        f: impl Fn(&IterationInfo<'_>) -> BTreeMap<String, f64> + 'a,
-    ) -> Self {
-        self.extras = Box::new(f);
-        self
-    }
-}
-
-impl Observer for LogObserver<'_> {
-    fn observe(&mut self, info: &IterationInfo<'_>) -> ControlFlow<()> {
-        let rec = IterationRecord {
-            iteration: info.iteration,
-            rollouts: info.rollouts,
-            steps: info.steps,
-            noise_free_return: info.noise_free_return,
-            gap: info.gap.unwrap_or(f64::NAN),
-            gradient_norm: info.gradient_norm,
-            step_size: info.step_size,
-            theta: info.theta.to_vec(),
-            extras: (self.extras)(info),
-        };
-        let result = self.log.log_iteration_in(&self.run, &rec).and_then(|()| {
-            self.log
-                .log_rollout_returns_in(&self.run, info.iteration, info.rollout_returns)
-        });
-        match result {
-            Ok(()) => ControlFlow::Continue(()),
-            Err(e) => {
-                self.error = Some(e);
-                ControlFlow::Break(())
-            }
-        }
-    }
 }
 
 /// Runs `motorskill learn`.

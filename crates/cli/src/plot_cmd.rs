@@ -22,7 +22,7 @@ use clap::Args;
 use motorskill_sim::benchmark::{Benchmark, Movement, PolicyKind, TaskKind};
 
 use crate::constants::DIVERGED_GAP;
-use crate::mcaplog::{LogContents, RunContents, TrajectoryRecord, read_log};
+use crate::log::{LogContents, RunContents, TrajectoryRecord, read_log};
 use crate::plots::{Axes, MovementSeries, Panel, Series, learning_curves, movement_plot, xy_plot};
 use crate::util::quantile;
 

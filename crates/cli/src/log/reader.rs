@@ -1,0 +1,176 @@
+//! Reading a run log back: [`read_log`] returns the configuration, version
+//! and the typed records of every run ([`LogContents`], [`RunContents`]).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::de::DeserializeOwned;
+use serde_json::Value;
+
+use super::records::RolloutRecord;
+use super::{
+    ITERATION_TOPIC, IterationRecord, JOINT_STATES_TOPIC, JointStateRecord, LogError,
+    MESSAGE_ENCODING, METADATA_CONFIG_KEY, METADATA_NAME, METADATA_VERSION_KEY, ROLLOUT_TOPIC,
+    TRAJECTORY_TOPIC, TrajectoryPoint, TrajectoryRecord,
+};
+
+/// The records of one run read back from a log.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunContents {
+    /// Iteration records in log order.
+    pub iterations: Vec<IterationRecord>,
+    /// Rollout-return records in log order.
+    pub rollouts: Vec<RolloutRecord>,
+    /// The movement, if one was logged.
+    pub trajectory: Option<TrajectoryRecord>,
+    /// Joint states in log order (empty if none were logged).
+    pub joint_states: Vec<JointStateRecord>,
+}
+
+/// Everything [`read_log`] returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogContents {
+    /// The resolved configuration from the metadata record (`Value::Null` if
+    /// the log has no metadata record).
+    pub config: Value,
+    /// The program version from the metadata record (empty if absent).
+    pub version: String,
+    /// Runs by name (`""` for the plain topics), in name order.
+    pub runs: BTreeMap<String, RunContents>,
+    /// Number of messages per topic, all channels included (also scene and
+    /// other custom channels, which are not decoded).
+    pub message_counts: BTreeMap<String, u64>,
+}
+
+impl LogContents {
+    /// The run named `name` (`""` for the plain topics).
+    pub fn run(&self, name: &str) -> Option<&RunContents> {
+        self.runs.get(name.trim_matches('/'))
+    }
+
+    /// The run of the plain topics, or, if there is none and exactly one run
+    /// was logged, that run.
+    pub fn main_run(&self) -> Option<&RunContents> {
+        self.runs.get("").or_else(|| {
+            if self.runs.len() == 1 {
+                self.runs.values().next()
+            } else {
+                None
+            }
+        })
+    }
+}
+
+/// Splits a topic into (run name, standard suffix) if it is a standard topic.
+fn split_topic(topic: &str) -> Option<(String, &'static str)> {
+    for suffix in [
+        ITERATION_TOPIC,
+        ROLLOUT_TOPIC,
+        TRAJECTORY_TOPIC,
+        JOINT_STATES_TOPIC,
+    ] {
+        if let Some(prefix) = topic.strip_suffix(suffix) {
+            return Some((prefix.trim_matches('/').to_string(), suffix));
+        }
+    }
+    None
+}
+
+/// Reads a run log: the metadata record (configuration and version) and the
+/// records of every run, typed back. Messages are decoded only on the
+/// standard topics; channels of other schemas are counted but skipped.
+pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
+    let path = path.as_ref();
+    let read_err = |reason: String| LogError::Read {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let bytes = std::fs::read(path).map_err(|e| read_err(e.to_string()))?;
+
+    let mut config = Value::Null;
+    let mut version = String::new();
+    let reader = mcap::read::LinearReader::new(&bytes).map_err(|e| read_err(e.to_string()))?;
+    for record in reader {
+        let record = record.map_err(|e| read_err(e.to_string()))?;
+        if let mcap::records::Record::Metadata(meta) = record {
+            if meta.name != METADATA_NAME {
+                continue;
+            }
+            if let Some(text) = meta.metadata.get(METADATA_CONFIG_KEY) {
+                config = serde_json::from_str(text).map_err(|e| LogError::BadRecord {
+                    path: path.to_path_buf(),
+                    topic: format!("metadata {METADATA_NAME}"),
+                    reason: e.to_string(),
+                })?;
+            }
+            if let Some(v) = meta.metadata.get(METADATA_VERSION_KEY) {
+                version = v.clone();
+            }
+        }
+    }
+
+    let mut runs: BTreeMap<String, RunContents> = BTreeMap::new();
+    let mut points: BTreeMap<String, Vec<TrajectoryPoint>> = BTreeMap::new();
+    let mut message_counts: BTreeMap<String, u64> = BTreeMap::new();
+    let stream = mcap::MessageStream::new(&bytes).map_err(|e| read_err(e.to_string()))?;
+    for message in stream {
+        let message = message.map_err(|e| read_err(e.to_string()))?;
+        let topic = message.channel.topic.as_str();
+        *message_counts.entry(topic.to_string()).or_insert(0) += 1;
+        let Some((run, suffix)) = split_topic(topic) else {
+            continue;
+        };
+        let is_ours = message
+            .channel
+            .schema
+            .as_ref()
+            .is_some_and(|s| s.name.starts_with("motorskill."));
+        if !is_ours || message.channel.message_encoding != MESSAGE_ENCODING {
+            continue;
+        }
+        let data: &[u8] = &message.data;
+        let decode_err = |e: serde_json::Error| LogError::BadRecord {
+            path: path.to_path_buf(),
+            topic: topic.to_string(),
+            reason: e.to_string(),
+        };
+        match suffix {
+            ITERATION_TOPIC => {
+                let rec = decode::<IterationRecord>(data).map_err(decode_err)?;
+                runs.entry(run).or_default().iterations.push(rec);
+            }
+            ROLLOUT_TOPIC => {
+                let rec = decode::<RolloutRecord>(data).map_err(decode_err)?;
+                runs.entry(run).or_default().rollouts.push(rec);
+            }
+            TRAJECTORY_TOPIC => {
+                let point = decode::<TrajectoryPoint>(data).map_err(decode_err)?;
+                runs.entry(run.clone()).or_default();
+                points.entry(run).or_default().push(point);
+            }
+            _ => {
+                let rec = decode::<JointStateRecord>(data).map_err(decode_err)?;
+                runs.entry(run).or_default().joint_states.push(rec);
+            }
+        }
+    }
+    for (run, pts) in points {
+        let trajectory = TrajectoryRecord {
+            t: pts.iter().map(|p| p.t).collect(),
+            q: pts.iter().map(|p| p.q).collect(),
+            qd: pts.iter().map(|p| p.qd).collect(),
+            qdd: pts.iter().map(|p| p.qdd).collect(),
+        };
+        runs.entry(run).or_default().trajectory = Some(trajectory);
+    }
+    Ok(LogContents {
+        config,
+        version,
+        runs,
+        message_counts,
+    })
+}
+
+fn decode<T: DeserializeOwned>(data: &[u8]) -> Result<T, serde_json::Error> {
+    serde_json::from_slice(data)
+}
