@@ -41,7 +41,7 @@
 //! of `crates/cli/src/tuning.rs`), and the figures
 //! `fig4_learning_curves`, `fig2_reach_{dmp,spline}` and
 //! `fig3_via_{dmp,spline}` (SVG and PNG), drawn from the log by
-//! [`crate::plot_cmd::figures_from_log`], exactly as `motorskill plot` does.
+//! [`crate::plot::figures_from_log`], exactly as `motorskill plot` does.
 //! Everything is written into a hidden staging directory inside `DIR` and
 //! moved into place only when complete.
 //!
@@ -992,7 +992,7 @@ fn compare_into(
         files.push(p);
     }
     let contents = crate::log::read_log(&mcap_path)?;
-    files.extend(crate::plot_cmd::figures_from_log(&contents, staging)?);
+    files.extend(crate::plot::figures_from_log(&contents, staging)?);
 
     let total = tune_rollouts + eval_rollouts;
     eprintln!(

@@ -373,16 +373,16 @@ fn write_curve(
         writeln!(csv, "{},{},{},{}", xs[i], med[i], lo[i], hi[i])?;
     }
     crate::output::write_atomic(&dir.join("tball_curve.csv"), csv.as_bytes())?;
-    let series = crate::plots::Series::new(
+    let series = crate::plot::Series::new(
         format!("median of {seeds} seeds"),
         xs.to_vec(),
         med.to_vec(),
     )
     .with_band(lo.to_vec(), hi.to_vec());
-    crate::plots::xy_plot(
+    crate::plot::xy_plot(
         &dir.join("tball_curve"),
         "T-ball: noise-free distance during eNAC learning (band: min to max over seeds)",
-        &crate::plots::Axes {
+        &crate::plot::Axes {
             x_label: "rollouts".into(),
             y_label: "distance p_x (m)".into(),
             x_log: false,

@@ -1,0 +1,359 @@
+//! `motorskill plot FILE.mcap [--out DIR]`: the figures of an existing log.
+//!
+//! * A `compare` log (runs `{policy}/{task}/{estimator}/seed{n}`, see
+//!   [`crate::experiment::compare`]) gives Fig. 4 (`fig4_learning_curves`: median
+//!   normalised gap against rollouts, log-log, inter-quartile band, one panel
+//!   per (representation, task)) and Figs. 2/3 (`fig2_reach_{dmp,spline}`,
+//!   `fig3_via_{dmp,spline}`: position, velocity and acceleration of θ0, the
+//!   analytic optimum, the exact θ*, the best learned run and fd's
+//!   median-seed run).
+//! * A `learn` log (one run, the plain topics) gives `learn_curve` (gap, or
+//!   the return where the gap is unknown, against rollouts) and
+//!   `learn_movement` (the learned movement, with θ0, the analytic optimum and
+//!   θ* when the log's configuration names a benchmark).
+//!
+//! Each figure is written as SVG and PNG, atomically.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
+
+use super::{Axes, MovementSeries, Panel, Series, learning_curves, movement_plot, xy_plot};
+use crate::constants::DIVERGED_GAP;
+use crate::log::{LogContents, RunContents, TrajectoryRecord, read_log};
+use crate::util::quantile;
+
+/// Reads the log `file` and writes its figures into `out` (created if
+/// missing); returns their paths (see the [module documentation](self)).
+pub fn plot_log(file: &Path, out: &Path) -> Result<Vec<PathBuf>> {
+    let contents = read_log(file)?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create output directory {}", out.display()))?;
+    figures_from_log(&contents, out).with_context(|| format!("cannot plot {}", file.display()))
+}
+
+/// One learning run of a compare log.
+struct CompareRun<'a> {
+    policy: &'a str,
+    task: &'a str,
+    estimator: &'a str,
+    seed: u64,
+    run: &'a RunContents,
+    diverged: bool,
+}
+
+impl CompareRun<'_> {
+    fn final_gap(&self) -> f64 {
+        if self.diverged {
+            return f64::INFINITY;
+        }
+        self.run.iterations.last().map_or(f64::INFINITY, |r| r.gap)
+    }
+}
+
+/// Writes the figures of a log into `dir` and returns their paths (see the
+/// [module documentation](self)).
+pub fn figures_from_log(contents: &LogContents, dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut runs = Vec::new();
+    for (name, run) in &contents.runs {
+        let parts: Vec<&str> = name.split('/').collect();
+        if let [policy, task, estimator, seed] = parts[..]
+            && let Some(seed) = seed.strip_prefix("seed").and_then(|s| s.parse().ok())
+        {
+            let diverged = contents.config["runs"][name.as_str()]["diverged"]
+                .as_bool()
+                .unwrap_or_else(|| {
+                    run.iterations
+                        .last()
+                        .is_none_or(|r| !(r.gap.is_finite() && r.gap <= DIVERGED_GAP))
+                });
+            runs.push(CompareRun {
+                policy,
+                task,
+                estimator,
+                seed,
+                run,
+                diverged,
+            });
+        }
+    }
+    if !runs.is_empty() {
+        return compare_figures(contents, &runs, dir);
+    }
+    match contents.main_run() {
+        Some(run) if !run.iterations.is_empty() || run.trajectory.is_some() => {
+            learn_figures(contents, run, dir)
+        }
+        _ => bail!("the log holds no learning run (neither a learn nor a compare log)"),
+    }
+}
+
+/// Panel order of Fig. 4: (a) spline reach, (b) dmp reach, (c) spline via, (d) dmp via.
+const PANELS: [(&str, &str); 4] = [
+    ("spline", "reach"),
+    ("dmp", "reach"),
+    ("spline", "via"),
+    ("dmp", "via"),
+];
+
+fn compare_figures(
+    contents: &LogContents,
+    runs: &[CompareRun<'_>],
+    dir: &Path,
+) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    // Estimators in the order of the log's configuration, else by name.
+    let mut estimators: Vec<String> = contents.config["estimators"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|v| v.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    for r in runs {
+        if !estimators.iter().any(|e| e == r.estimator) {
+            estimators.push(r.estimator.to_string());
+        }
+    }
+    // The runs of each panel (policy, task) that has any.
+    let by_panel: Vec<(&str, &str, Vec<&CompareRun<'_>>)> = PANELS
+        .iter()
+        .map(|&(p, t)| {
+            let here = runs
+                .iter()
+                .filter(|r| r.policy == p && r.task == t)
+                .collect();
+            (p, t, here)
+        })
+        .filter(|(_, _, here): &(_, _, Vec<_>)| !here.is_empty())
+        .collect();
+    let mut panels = Vec::new();
+    for (p, t, here) in &by_panel {
+        let mut series = Vec::new();
+        for e in &estimators {
+            let mut of_e: Vec<&CompareRun<'_>> =
+                here.iter().copied().filter(|r| r.estimator == e).collect();
+            if of_e.is_empty() {
+                continue;
+            }
+            of_e.sort_by_key(|r| r.seed);
+            series.push(median_series(e, &of_e));
+        }
+        panels.push(Panel {
+            title: format!("{p}, {t}"),
+            series,
+        });
+    }
+    files.extend(learning_curves(
+        &dir.join("fig4_learning_curves"),
+        "Fig. 4: median normalised gap (band: inter-quartile range)",
+        &panels,
+    )?);
+
+    for &(p, t, ref here) in &by_panel {
+        let mut curves = Vec::new();
+        let reference = |what: &str| {
+            contents
+                .run(&format!("{p}/{t}/{what}"))
+                .and_then(|r| r.trajectory.as_ref())
+        };
+        for (what, label) in [
+            ("initial", "initial θ0"),
+            ("analytic", "analytic optimum"),
+            ("optimum", "exact θ*"),
+        ] {
+            if let Some(tr) = reference(what) {
+                curves.push(movement_series(label, tr));
+            }
+        }
+        // Best learned: lowest final gap among the non-fd runs.
+        let best = here
+            .iter()
+            .filter(|r| r.estimator != "fd" && !r.diverged && r.run.trajectory.is_some())
+            .min_by(|a, b| a.final_gap().total_cmp(&b.final_gap()));
+        if let (Some(b), Some(tr)) = (best, best.and_then(|b| b.run.trajectory.as_ref())) {
+            curves.push(movement_series(
+                &format!(
+                    "best learned ({}, seed {}, gap {:.1e})",
+                    b.estimator,
+                    b.seed,
+                    b.final_gap()
+                ),
+                tr,
+            ));
+        }
+        // Finite differences: the median-seed run (lower median).
+        let mut fd: Vec<&CompareRun<'_>> = here
+            .iter()
+            .copied()
+            .filter(|r| r.estimator == "fd")
+            .collect();
+        fd.sort_by(|a, b| {
+            a.final_gap()
+                .total_cmp(&b.final_gap())
+                .then(a.seed.cmp(&b.seed))
+        });
+        if let Some(m) = fd.get((fd.len().max(1) - 1) / 2)
+            && let Some(tr) = m.run.trajectory.as_ref()
+        {
+            curves.push(movement_series(
+                &format!(
+                    "finite differences (median seed {}, gap {:.1e})",
+                    m.seed,
+                    m.final_gap()
+                ),
+                tr,
+            ));
+        }
+        let (fig, task_title) = if t == "via" {
+            ("fig3", "via point")
+        } else {
+            ("fig2", "reach")
+        };
+        let repr = if p == "dmp" {
+            "motor primitive"
+        } else {
+            "splines"
+        };
+        files.extend(movement_plot(
+            &dir.join(format!("{fig}_{t}_{p}")),
+            &format!(
+                "{}: {task_title} task, {repr}",
+                if fig == "fig3" { "Fig. 3" } else { "Fig. 2" }
+            ),
+            &curves,
+        )?);
+    }
+    Ok(files)
+}
+
+/// Median and inter-quartile band over seeds at every update; updates after a
+/// run diverged count as +∞.
+fn median_series(name: &str, runs: &[&CompareRun<'_>]) -> Series {
+    // Rollouts of every update, from the longest run.
+    let mut x: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+    let n_iter = runs
+        .iter()
+        .map(|r| r.run.iterations.len())
+        .max()
+        .unwrap_or(0);
+    let longest = runs
+        .iter()
+        .find(|r| r.run.iterations.len() == n_iter)
+        .map(|r| &r.run.iterations);
+    let Some(longest) = longest else {
+        return Series::new(name, Vec::new(), Vec::new());
+    };
+    for (i, rec) in longest.iter().enumerate() {
+        let vals: Vec<f64> = runs
+            .iter()
+            .map(|r| match r.run.iterations.get(i) {
+                Some(it) if !(r.diverged && i + 1 == r.run.iterations.len()) => {
+                    if it.gap.is_nan() {
+                        f64::INFINITY
+                    } else {
+                        it.gap
+                    }
+                }
+                _ => f64::INFINITY,
+            })
+            .collect();
+        x.insert(rec.rollouts, vals);
+    }
+    let (mut xs, mut med, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (rollouts, mut v) in x {
+        v.sort_by(f64::total_cmp);
+        xs.push(rollouts as f64);
+        med.push(quantile(&v, 0.5));
+        lo.push(quantile(&v, 0.25));
+        hi.push(quantile(&v, 0.75));
+    }
+    Series::new(name, xs, med).with_band(lo, hi)
+}
+
+fn movement_series(name: &str, tr: &TrajectoryRecord) -> MovementSeries {
+    MovementSeries {
+        name: name.to_string(),
+        t: tr.t.clone(),
+        q: tr.q.clone(),
+        qd: tr.qd.clone(),
+        qdd: tr.qdd.clone(),
+    }
+}
+
+fn learn_figures(contents: &LogContents, run: &RunContents, dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    let policy: Option<PolicyKind> = contents.config["policy"]
+        .as_str()
+        .and_then(|s| s.parse().ok());
+    let task: Option<TaskKind> = contents.config["task"]
+        .as_str()
+        .and_then(|s| s.parse().ok());
+    let estimator = contents.config["estimator"].as_str().unwrap_or("learned");
+    let what = match (policy, task) {
+        (Some(p), Some(t)) => format!("{estimator}, {p}, {t}"),
+        _ => estimator.to_string(),
+    };
+    if !run.iterations.is_empty() {
+        let x: Vec<f64> = run.iterations.iter().map(|r| r.rollouts as f64).collect();
+        let has_gap = run.iterations.iter().any(|r| r.gap.is_finite());
+        let (y, label, y_log): (Vec<f64>, &str, bool) = if has_gap {
+            (
+                run.iterations.iter().map(|r| r.gap).collect(),
+                "normalised gap",
+                true,
+            )
+        } else {
+            (
+                run.iterations.iter().map(|r| r.noise_free_return).collect(),
+                "noise-free return",
+                false,
+            )
+        };
+        files.extend(xy_plot(
+            &dir.join("learn_curve"),
+            &format!("Learning curve ({what})"),
+            &Axes {
+                x_label: "rollouts".into(),
+                y_label: label.into(),
+                x_log: true,
+                y_log,
+            },
+            &[Series::new(estimator, x, y)],
+        )?);
+    }
+    let mut curves = Vec::new();
+    if let (Some(p), Some(t)) = (policy, task) {
+        let bench = Benchmark::new(p, t)?;
+        let opt = bench.optimum()?;
+        curves.push(movement_series(
+            "initial θ0",
+            &TrajectoryRecord::from_movement(&bench.movement(&opt.theta0)?),
+        ));
+        curves.push(movement_series(
+            "analytic optimum",
+            &TrajectoryRecord::from_movement(&bench.analytic_movement()),
+        ));
+        curves.push(movement_series(
+            "exact θ*",
+            &TrajectoryRecord::from_movement(&bench.movement(&opt.theta_star)?),
+        ));
+    }
+    if let Some(tr) = &run.trajectory {
+        curves.push(movement_series(&format!("learned ({estimator})"), tr));
+    }
+    if run.trajectory.is_some() {
+        files.extend(movement_plot(
+            &dir.join("learn_movement"),
+            &format!("Movement ({what})"),
+            &curves,
+        )?);
+    }
+    if files.is_empty() {
+        bail!("the log's run has neither iterations nor a trajectory");
+    }
+    Ok(files)
+}
