@@ -3,9 +3,10 @@
 //! The `motorskill` binary (`src/main.rs`) only parses and dispatches.
 
 pub mod accuracy_cmd;
-pub mod compare;
+pub mod commands;
 pub mod constants;
 pub mod estimate;
+pub mod experiment;
 pub mod learn;
 pub mod log;
 pub mod observers;

@@ -8,9 +8,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use motorskill_cli::{
-    accuracy_cmd, compare, estimate, learn, optimum, plot_cmd, rollout, tball_cmd,
-};
+use motorskill_cli::commands::compare;
+use motorskill_cli::{accuracy_cmd, estimate, learn, optimum, plot_cmd, rollout, tball_cmd};
 
 /// Reinforcement learning of motor primitives with policy gradients
 /// (Peters & Schaal 2008).

@@ -1,11 +1,9 @@
 //! `motorskill tball`: the robot experiment of Section 5.2 in simulation.
 //! Imitation of a demonstrated swing, then eNAC with a block-diagonal Fisher
 //! matrix until the ball flies far.
+//! The experiment's pieces are in [`crate::experiment::tball`].
 
-use std::collections::BTreeMap;
-use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
@@ -13,13 +11,14 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use motorskill_estimators::{EstimatorKind, Regularization, StepRule};
 use motorskill_primitives::exploration::Exploration;
-use motorskill_sim::learn::{IterationInfo, LearnConfig, Observer, learn};
+use motorskill_sim::learn::LearnConfig;
 use motorskill_sim::tball::{ARM7_URDF, TballConfig, TballSim};
 use motorskill_sim::tball_task::TballTask;
 
-use crate::log::foxglove::write_swing_scene;
-use crate::log::{LogObserver, RunLog};
-use crate::observers::{InterruptObserver, ProgressObserver, interrupt_flag};
+use crate::experiment::tball::{median_curve, run_seed, write_curve};
+use crate::log::RunLog;
+use crate::observers::interrupt_flag;
+use crate::output::check_writable;
 use crate::settings::StepKind;
 use crate::util::init_threads;
 
@@ -73,33 +72,6 @@ pub struct TballArgs {
     pub json: bool,
 }
 
-/// Keeps the θ with the longest noise-free distance seen.
-struct BestSwing {
-    theta: Vec<f64>,
-    distance: f64,
-    curve: Vec<(u64, f64)>,
-}
-
-impl Observer for BestSwing {
-    fn observe(&mut self, info: &IterationInfo<'_>) -> ControlFlow<()> {
-        let d = extra(info, "distance");
-        self.curve.push((info.rollouts, d));
-        if d > self.distance || self.theta.is_empty() {
-            self.distance = d;
-            self.theta = info.theta.to_vec();
-        }
-        ControlFlow::Continue(())
-    }
-}
-
-fn extra(info: &IterationInfo<'_>, name: &str) -> f64 {
-    info.extras
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map(|e| e.1)
-        .unwrap_or(f64::NAN)
-}
-
 /// Builds the simulator from the arguments.
 pub fn build_sim(args: &TballArgs) -> Result<TballSim> {
     let mut config = TballConfig::default();
@@ -114,13 +86,6 @@ pub fn build_sim(args: &TballArgs) -> Result<TballSim> {
         None => TballSim::from_urdf_str(ARM7_URDF, config)?,
     };
     Ok(sim)
-}
-
-/// The outcome of one seed.
-struct SeedRun {
-    summary: serde_json::Value,
-    curve: Vec<(u64, f64)>,
-    interrupted: bool,
 }
 
 /// Runs `motorskill tball`.
@@ -141,7 +106,7 @@ pub fn run(args: &TballArgs) -> Result<()> {
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-        crate::output::check_writable(&dir.join("tball_curve.csv"))?;
+        check_writable(&dir.join("tball_curve.csv"))?;
     }
     let sim = build_sim(args)?;
     let task = TballTask::new(sim)?;
@@ -197,7 +162,15 @@ pub fn run(args: &TballArgs) -> Result<()> {
         } else {
             format!("seed{seed}")
         };
-        let r = run_seed(&task, &config, args, &run_name, log.as_mut(), &interrupt)?;
+        let r = run_seed(
+            &task,
+            &config,
+            args.seed,
+            args.json,
+            &run_name,
+            log.as_mut(),
+            &interrupt,
+        )?;
         let stop = r.interrupted;
         runs.push(r);
         if stop {
@@ -252,143 +225,5 @@ pub fn run(args: &TballArgs) -> Result<()> {
         eprintln!("interrupted: kept what was learned; log finished");
         std::process::exit(130);
     }
-    Ok(())
-}
-
-/// One learning run (one seed): eNAC from the imitation, best swing logged.
-fn run_seed(
-    task: &TballTask,
-    config: &LearnConfig,
-    args: &TballArgs,
-    run_name: &str,
-    mut log: Option<&mut RunLog>,
-    interrupt: &Arc<std::sync::atomic::AtomicBool>,
-) -> Result<SeedRun> {
-    let label = format!("tball seed {}", config.seed);
-    let mut progress = ProgressObserver::new(args.rollouts as u64, &label);
-    let mut stop = InterruptObserver(Arc::clone(interrupt));
-    let mut best = BestSwing {
-        theta: Vec::new(),
-        distance: f64::NEG_INFINITY,
-        curve: Vec::new(),
-    };
-    let quiet = args.json;
-    let mut echo = |info: &IterationInfo<'_>| {
-        if !quiet {
-            eprintln!(
-                "seed {:3}  rollouts {:4}  distance {:6.2} m  return {:10.2}",
-                config.seed,
-                info.rollouts,
-                extra(info, "distance"),
-                info.noise_free_return
-            );
-        }
-        ControlFlow::Continue(())
-    };
-    let (result, log_error) = {
-        let mut log_obs = log.as_deref_mut().map(|l| {
-            LogObserver::new(l, run_name).with_extras(|info| {
-                info.extras
-                    .iter()
-                    .map(|(n, v)| (n.to_string(), *v))
-                    .collect::<BTreeMap<_, _>>()
-            })
-        });
-        let mut observers: Vec<&mut dyn Observer> =
-            vec![&mut progress, &mut stop, &mut best, &mut echo];
-        if let Some(o) = log_obs.as_mut() {
-            observers.push(o);
-        }
-        let r = learn(task, config, &mut observers);
-        (r, log_obs.and_then(|o| o.error))
-    };
-    progress.finish();
-    if let Some(e) = log_error {
-        return Err(e).context("writing the MCAP log failed");
-    }
-    let result = result?;
-    let final_swing = task.swing(&result.theta, false)?;
-    // The 3-D scene of the best swing, once (first seed) per log.
-    if let Some(l) = log
-        && (run_name.is_empty() || run_name == format!("seed{}", args.seed))
-    {
-        let best_swing = task.swing(&best.theta, true)?;
-        if let Some(rec) = &best_swing.episode.recording {
-            write_swing_scene(l, rec)?;
-        }
-    }
-    let summary = serde_json::json!({
-        "seed": config.seed,
-        "final_distance": final_swing.episode.distance,
-        "final_hit": final_swing.episode.hit,
-        "best_distance": best.distance,
-        "final_return": result.final_return,
-        "rollouts": result.rollouts,
-        "iterations": result.iterations,
-        "steps": result.steps,
-        "tracking_rms": final_swing.episode.tracking_rms,
-        "tracking_max": final_swing.episode.tracking_max,
-        "interrupted": result.stopped,
-        "distance_curve": best.curve.iter().map(|(r, d)| serde_json::json!([r, d])).collect::<Vec<_>>(),
-        "theta": result.theta,
-    });
-    Ok(SeedRun {
-        summary,
-        curve: best.curve,
-        interrupted: result.stopped,
-    })
-}
-
-/// Median, min and max of the noise-free distance over seeds at each rollout count.
-fn median_curve(runs: &[SeedRun]) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
-    let n = runs.iter().map(|r| r.curve.len()).min().unwrap_or(0);
-    let (mut xs, mut med, mut lo, mut hi) = (vec![], vec![], vec![], vec![]);
-    for i in 0..n {
-        let mut v: Vec<f64> = runs.iter().map(|r| r.curve[i].1).collect();
-        v.sort_by(f64::total_cmp);
-        let m = if v.len() % 2 == 1 {
-            v[v.len() / 2]
-        } else {
-            0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
-        };
-        xs.push(runs[0].curve[i].0 as f64);
-        med.push(m);
-        lo.push(v[0]);
-        hi.push(v[v.len() - 1]);
-    }
-    (xs, med, lo, hi)
-}
-
-fn write_curve(
-    dir: &std::path::Path,
-    xs: &[f64],
-    med: &[f64],
-    lo: &[f64],
-    hi: &[f64],
-    seeds: usize,
-) -> Result<()> {
-    use std::fmt::Write as _;
-    let mut csv = String::from("rollouts,median_distance,min_distance,max_distance\n");
-    for i in 0..xs.len() {
-        writeln!(csv, "{},{},{},{}", xs[i], med[i], lo[i], hi[i])?;
-    }
-    crate::output::write_atomic(&dir.join("tball_curve.csv"), csv.as_bytes())?;
-    let series = crate::plot::Series::new(
-        format!("median of {seeds} seeds"),
-        xs.to_vec(),
-        med.to_vec(),
-    )
-    .with_band(lo.to_vec(), hi.to_vec());
-    crate::plot::xy_plot(
-        &dir.join("tball_curve"),
-        "T-ball: noise-free distance during eNAC learning (band: min to max over seeds)",
-        &crate::plot::Axes {
-            x_label: "rollouts".into(),
-            y_label: "distance p_x (m)".into(),
-            x_log: false,
-            y_log: false,
-        },
-        &[series],
-    )?;
     Ok(())
 }

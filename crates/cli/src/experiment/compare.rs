@@ -1,0 +1,611 @@
+//! The comparison of Section 5.1 (Figs. 2–4), run by `motorskill compare`.
+//!
+//! Five estimators (`fd`, `reinforce`, `gpomdp`, `enac`, `enac-tv`) learn
+//! both tasks (reach, Eq. 51; via point, Eq. 52) with both representations
+//! (DMP, splines), each from `--seeds` seeds (0, 1, …) with a budget of
+//! `--rollouts` rollouts.
+//!
+//! # Tuning
+//! The paper chose each learning rate "manually … to maximize the performance
+//! while not destabilizing the gradient descent", and "all other settings were
+//! optimized in order to make each of these algorithms as good as possible"
+//! (Section 5.1). Here a built-in grid search does it, per (policy, task,
+//! estimator), on tuning seeds 1000, 1001, … that are disjoint from the
+//! evaluation seeds, over
+//!
+//! * the exploration σ ∈ [`SIGMA_GRID`](super::tuning::SIGMA_GRID) (unless `--sigma` fixes it; `fd` does
+//!   not explore and keeps the first);
+//! * the step rule: a fixed learning rate α for every estimator (Eq. 11,
+//!   Table 1; for eNAC θ ← θ + αw, Table 5), and for the natural estimators
+//!   also the KL bound ε of Eq. 35;
+//! * its size: α on 10⁻⁷ … 10⁻¹ by decades, ε on 0.1 … 100 by decades; where
+//!   the best decade lies on an edge, the grid is extended by one decade
+//!   beyond it (up to three times, within 10⁻¹⁰ … 10² for α and 10⁻³ … 10⁶
+//!   for ε); then the two neighbours 3·10^(k−1) and 3·10^k of the best
+//!   decade 10^k are tried.
+//!
+//! The score of a point is the median over the tuning seeds of log₁₀ of the
+//! final gap at the tuning budget (`--tune-rollouts`, default the 1000
+//! rollouts of `learn`, whose defaults this search sets); lower is better. A
+//! point that diverges on any tuning seed (non-finite parameters or return,
+//! or a gap above [`DIVERGED_GAP`]) fails outright. Ties go to the earlier σ
+//! of the grid, then the rule listed first, then the smaller size.
+//!
+//! # Outputs (into `--out DIR`)
+//! `results.csv`, `results.md` (also printed on stdout), `compare.mcap` (the
+//! full log: metadata `config` with the whole comparison's settings, tuning
+//! and per-run outcome; runs `{policy}/{task}/{estimator}/seed{n}` with the
+//! iteration channel and the final movement; runs
+//! `{policy}/{task}/{initial,analytic,optimum}` with the reference movements),
+//! `tuning.rs` (the tuned table in the format
+//! of `crates/cli/src/tuning.rs`), and the figures
+//! `fig4_learning_curves`, `fig2_reach_{dmp,spline}` and
+//! `fig3_via_{dmp,spline}` (SVG and PNG), drawn from the log by
+//! [`crate::plot::figures_from_log`], exactly as `motorskill plot` does.
+//! Everything is written into a hidden staging directory inside `DIR` and
+//! moved into place only when complete.
+//!
+//! # Reproducibility
+//! Runs are spread over threads with rayon; every run is seeded, and results
+//! are gathered in a fixed order, so all outputs are the same for any
+//! `--threads`.
+//!
+//! The grid search is in [`tuning`](super::tuning), the results table and
+//! `tuning.rs` in [`table`](super::table).
+
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use motorskill_estimators::EstimatorKind;
+use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
+use motorskill_sim::learn::{BenchmarkTask, IterationInfo, LearnError, learn};
+use rayon::prelude::*;
+use serde_json::{Value, json};
+
+use super::table::{Row, results_csv, results_md, row_of, tuning_rs};
+use super::tuning::{Choice, TUNING_SEED_BASE, Tuned, arms_of, coarse_grid, tune};
+use crate::constants::DIVERGED_GAP;
+use crate::log::{IterationRecord, RunLog, TrajectoryRecord, read_log};
+use crate::output::write_atomic;
+use crate::plot::figures_from_log;
+use crate::settings::{DEFAULT_ROLLOUTS, PartialSettings, RunSettings, tuned};
+
+/// What to compare and how (the options of `motorskill compare`).
+#[derive(Debug, Clone)]
+pub struct CompareOptions {
+    /// Output directory (created if missing).
+    pub out: PathBuf,
+    /// Evaluation seeds per configuration (seeds 0..S).
+    pub seeds: usize,
+    /// Rollout budget of every run.
+    pub rollouts: usize,
+    /// Rollouts per update M (default: as `learn`).
+    pub batch: Option<usize>,
+    /// Exploration σ on the accelerations [default: the tuning searches 1,
+    /// 0.3 and 0.1 per estimator; with --tune-seeds 0, the tuned table].
+    pub sigma: Option<f64>,
+    /// Exploration correlation ρ ∈ [0, 1) (default 0, white noise).
+    pub rho: Option<f64>,
+    /// Perturbation size δ of fd (default: as `learn`).
+    pub fd_delta: Option<f64>,
+    /// Reuse the same random numbers every update (PEGASUS, Section 5.1).
+    pub pegasus: bool,
+    /// Worker threads (0 = all cores). Does not change results.
+    pub threads: usize,
+    /// Representations to compare.
+    pub policies: Vec<PolicyKind>,
+    /// Tasks to compare.
+    pub tasks: Vec<TaskKind>,
+    /// Estimators to compare.
+    pub estimators: Vec<EstimatorKind>,
+    /// Tuning seeds of the step-size grid search (seeds 1000..1000+N); 0
+    /// skips the search and uses the built-in tuned table of `learn`.
+    pub tune_seeds: usize,
+    /// Rollout budget of the tuning runs [default: 1000, the budget of `learn`,
+    /// whose defaults this search sets]. The score is the final gap at it.
+    pub tune_rollouts: Option<usize>,
+}
+
+/// One configuration: a representation, a task and an estimator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Config {
+    /// Movement representation.
+    pub policy: PolicyKind,
+    /// Task.
+    pub task: TaskKind,
+    /// Estimator.
+    pub estimator: EstimatorKind,
+}
+
+impl Config {
+    /// `{policy}/{task}/{estimator}`, the prefix of its runs' names.
+    pub fn name(&self) -> String {
+        format!("{}/{}/{}", self.policy, self.task, self.estimator)
+    }
+}
+
+/// The outcome of one learning run.
+#[derive(Debug, Clone)]
+pub(super) struct Outcome {
+    /// Iteration records (with θ), iteration 0 first.
+    pub(super) records: Vec<IterationRecord>,
+    /// Whether it diverged.
+    pub(super) diverged: bool,
+    /// Learning rollouts used.
+    pub(super) rollouts: u64,
+}
+
+impl Outcome {
+    /// The gap after the last update (+∞ when diverged).
+    pub(super) fn final_gap(&self) -> f64 {
+        if self.diverged {
+            return f64::INFINITY;
+        }
+        self.records.last().map_or(f64::INFINITY, |r| r.gap)
+    }
+}
+
+/// Resolved settings of one run.
+pub(super) fn run_settings(
+    opts: &CompareOptions,
+    cfg: Config,
+    choice: Option<Choice>,
+    seed: u64,
+    budget: usize,
+) -> Result<RunSettings> {
+    let partial = PartialSettings {
+        policy: Some(cfg.policy),
+        task: Some(cfg.task),
+        estimator: Some(cfg.estimator.name().to_string()),
+        batch: opts.batch,
+        rollouts: Some(budget),
+        sigma: choice.map(|c| c.sigma).or(opts.sigma),
+        rho: opts.rho,
+        step: choice.map(|c| c.step),
+        step_size: choice.map(|c| c.step_size),
+        seed: Some(seed),
+        pegasus: Some(opts.pegasus),
+        fd_delta: opts.fd_delta,
+        ..PartialSettings::default()
+    };
+    RunSettings::resolve(&partial).with_context(|| format!("invalid settings for {}", cfg.name()))
+}
+
+/// Runs one learning run, collecting its iteration records.
+pub(super) fn run_one(
+    task: &BenchmarkTask,
+    settings: &RunSettings,
+    progress: &Progress,
+) -> Result<Outcome> {
+    let config = settings.learn_config()?;
+    let mut records: Vec<IterationRecord> = Vec::new();
+    let mut blown_up = false;
+    let mut last_rollouts = 0;
+    let mut observer = |info: &IterationInfo<'_>| {
+        let record = IterationRecord::from_info(info);
+        let gap = record.gap;
+        records.push(record);
+        progress.add(info.rollouts - last_rollouts);
+        last_rollouts = info.rollouts;
+        if !(gap.is_finite() && gap <= DIVERGED_GAP) {
+            blown_up = true;
+            return ControlFlow::Break(());
+        }
+        ControlFlow::Continue(())
+    };
+    let result = learn(task, &config, &mut [&mut observer]);
+    let diverged = match result {
+        Ok(_) => blown_up,
+        Err(LearnError::Diverged { .. }) => true,
+        Err(e) => return Err(e).context(format!("{} seed {}", settings.estimator, settings.seed)),
+    };
+    progress.add(settings.rollouts as u64 - last_rollouts);
+    Ok(Outcome {
+        rollouts: records.last().map_or(0, |r| r.rollouts),
+        records,
+        diverged,
+    })
+}
+
+/// A thread-safe rollout counter with an optional progress bar.
+pub(super) struct Progress {
+    pub(super) bar: ProgressBar,
+    pub(super) done: AtomicU64,
+}
+
+impl Progress {
+    pub(super) fn new(total: u64) -> Self {
+        let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+        if let Ok(style) = ProgressStyle::with_template(
+            "{msg:>10} [{elapsed_precise}] {wide_bar} {percent:>3}% ({eta} left)",
+        ) {
+            bar.set_style(style);
+        }
+        Progress {
+            bar,
+            done: AtomicU64::new(0),
+        }
+    }
+    pub(super) fn add(&self, n: u64) {
+        self.done.fetch_add(n, Ordering::Relaxed);
+        self.bar.inc(n);
+    }
+}
+
+pub(super) fn task_of(
+    tasks: &[(PolicyKind, TaskKind, BenchmarkTask)],
+    cfg: Config,
+) -> &BenchmarkTask {
+    tasks
+        .iter()
+        .find(|(p, t, _)| *p == cfg.policy && *t == cfg.task)
+        .map(|x| &x.2)
+        .expect("every configuration's task is built")
+}
+
+/// Writes `compare.mcap`: the metadata (`config`) holds the whole
+/// comparison's settings, the tuning and the per-run outcome; run
+/// `{policy}/{task}/{estimator}/seed{n}` holds the iteration channel and the
+/// final noise-free movement (not for diverged runs); runs
+/// `{policy}/{task}/{initial,analytic,optimum}` hold the movements of θ0, of
+/// the paper's analytic optimum and of the exact θ*.
+fn write_log(
+    path: &Path,
+    meta: &Value,
+    tasks: &[(PolicyKind, TaskKind, BenchmarkTask)],
+    runs: &[(String, Outcome)],
+) -> Result<()> {
+    let mut log = RunLog::create(path, meta, env!("CARGO_PKG_VERSION"))?;
+    for (p, t, task) in tasks {
+        let bench = task.benchmark();
+        let opt = task.optimum();
+        let prefix = format!("{p}/{t}");
+        log.log_trajectory_in(
+            &format!("{prefix}/initial"),
+            &TrajectoryRecord::from_movement(&bench.movement(&opt.theta0)?),
+        )?;
+        log.log_trajectory_in(
+            &format!("{prefix}/analytic"),
+            &TrajectoryRecord::from_movement(&bench.analytic_movement()),
+        )?;
+        log.log_trajectory_in(
+            &format!("{prefix}/optimum"),
+            &TrajectoryRecord::from_movement(&bench.movement(&opt.theta_star)?),
+        )?;
+    }
+    for (name, o) in runs {
+        for r in &o.records {
+            log.log_iteration_in(name, r)?;
+        }
+        let (p, t) = name_policy_task(name);
+        if !o.diverged
+            && let Some(last) = o.records.last()
+            && let Some((_, _, task)) = tasks
+                .iter()
+                .find(|(pp, tt, _)| pp.name() == p && tt.name() == t)
+        {
+            let m = task.benchmark().movement(&last.theta)?;
+            log.log_trajectory_in(name, &TrajectoryRecord::from_movement(&m))?;
+        }
+    }
+    log.finish()?;
+    Ok(())
+}
+
+fn name_policy_task(name: &str) -> (&str, &str) {
+    let mut it = name.split('/');
+    (it.next().unwrap_or(""), it.next().unwrap_or(""))
+}
+
+/// Checks the arguments before any work or output.
+fn validate(opts: &CompareOptions) -> Result<()> {
+    if opts.seeds == 0 {
+        bail!("invalid --seeds 0: need at least one seed");
+    }
+    if opts.rollouts == 0 {
+        bail!("invalid --rollouts 0: need a budget of at least one update");
+    }
+    if opts.tune_rollouts == Some(0) {
+        bail!("invalid --tune-rollouts 0: need a budget of at least one update");
+    }
+    if opts.policies.is_empty() || opts.tasks.is_empty() || opts.estimators.is_empty() {
+        bail!("nothing to compare: --policies, --tasks and --estimators must not be empty");
+    }
+    if opts.seeds as u64 > TUNING_SEED_BASE {
+        bail!(
+            "invalid --seeds {}: at most {TUNING_SEED_BASE} (tuning seeds start there)",
+            opts.seeds
+        );
+    }
+    Ok(())
+}
+
+/// Creates `dir` if missing and returns a staging directory inside it.
+fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir)> {
+    let created = !dir.exists();
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    let staging = tempfile::Builder::new()
+        .prefix(".motorskill-compare-")
+        .tempdir_in(dir)
+        .with_context(|| format!("cannot write to output directory {}", dir.display()));
+    match staging {
+        Ok(s) => Ok((created, s)),
+        Err(e) => {
+            if created {
+                let _ = std::fs::remove_dir(dir);
+            }
+            Err(e)
+        }
+    }
+}
+
+/// Runs the comparison: checks the options, tunes, evaluates and writes
+/// every output into a staging directory inside `out` (created if missing;
+/// removed again, with the staging directory, on failure). The files reach
+/// `out` only with [`Staged::install`].
+pub fn run(opts: &CompareOptions) -> Result<Staged> {
+    validate(opts)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .context("cannot start the worker threads")?;
+    // Configurations in a fixed order; settings checked before any output.
+    let mut configs = Vec::new();
+    for &policy in &opts.policies {
+        for &task in &opts.tasks {
+            for &estimator in &opts.estimators {
+                let c = Config {
+                    policy,
+                    task,
+                    estimator,
+                };
+                if !configs.contains(&c) {
+                    configs.push(c);
+                }
+            }
+        }
+    }
+    let tune_budget = opts.tune_rollouts.unwrap_or(DEFAULT_ROLLOUTS);
+    for c in &configs {
+        run_settings(opts, *c, None, 0, opts.rollouts)?.learn_config()?;
+        run_settings(opts, *c, None, 0, tune_budget)?.learn_config()?;
+    }
+    let mut tasks = Vec::new();
+    for &p in &opts.policies {
+        for &t in &opts.tasks {
+            if !tasks.iter().any(|(pp, tt, _)| *pp == p && *tt == t) {
+                tasks.push((p, t, BenchmarkTask::new(Benchmark::new(p, t)?)?));
+            }
+        }
+    }
+    // Budget checks that depend on the task (M versus K, budget versus M).
+    for c in &configs {
+        let task = task_of(&tasks, *c);
+        for budget in [opts.rollouts, tune_budget] {
+            let s = run_settings(opts, *c, None, 0, budget)?;
+            s.learn_config()?.validate(task).with_context(|| c.name())?;
+        }
+    }
+    let (created, staging) = prepare_out(&opts.out)?;
+    let result = pool.install(|| compare_into(opts, &configs, &tasks, tune_budget, staging.path()));
+    match result {
+        Ok((files, summary)) => Ok(Staged {
+            summary,
+            files,
+            staging,
+            out: opts.out.clone(),
+        }),
+        Err(e) => {
+            drop(staging);
+            if created {
+                let _ = std::fs::remove_dir(&opts.out);
+            }
+            Err(e)
+        }
+    }
+}
+
+/// What a comparison reports when it is done.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// `results.md`, the markdown table of the results.
+    pub markdown: String,
+    /// Rollouts of the tuning runs.
+    pub tune_rollouts: u64,
+    /// Rollouts of the evaluation runs.
+    pub eval_rollouts: u64,
+    /// Wall-clock time of tuning and evaluation, s.
+    pub elapsed_s: f64,
+}
+
+/// A finished comparison whose files wait in a staging directory inside the
+/// output directory (removed when dropped).
+#[derive(Debug)]
+pub struct Staged {
+    /// The report.
+    pub summary: Summary,
+    files: Vec<PathBuf>,
+    staging: tempfile::TempDir,
+    out: PathBuf,
+}
+
+impl Staged {
+    /// Moves every output file from the staging directory into the output
+    /// directory.
+    pub fn install(self) -> Result<()> {
+        for f in &self.files {
+            let dest = self.out.join(f.file_name().unwrap_or_default());
+            std::fs::rename(f, &dest)
+                .with_context(|| format!("cannot write {}", dest.display()))?;
+        }
+        drop(self.staging);
+        Ok(())
+    }
+}
+
+/// Does the comparison, writing every output file into `staging`; returns
+/// their paths and the summary.
+fn compare_into(
+    opts: &CompareOptions,
+    configs: &[Config],
+    tasks: &[(PolicyKind, TaskKind, BenchmarkTask)],
+    tune_budget: usize,
+    staging: &Path,
+) -> Result<(Vec<PathBuf>, Summary)> {
+    let start = Instant::now();
+    let eval_total = (configs.len() * opts.seeds * opts.rollouts) as u64;
+    let mut tune_points = 0u64;
+    for (_, _, step) in arms_of(opts, configs) {
+        tune_points += coarse_grid(step).len() as u64 + 2;
+        // Grid extensions are not counted in advance; the bar may overrun a little.
+    }
+    let tune_total = tune_points * opts.tune_seeds as u64 * tune_budget as u64;
+    let progress = Progress::new(eval_total + tune_total);
+
+    // Step sizes.
+    progress.bar.set_message("tuning");
+    let tuned: Vec<Tuned> = if opts.tune_seeds > 0 {
+        tune(opts, tasks, configs, tune_budget, &progress)?
+    } else {
+        configs
+            .iter()
+            .map(|c| {
+                let t = tuned(c.policy, c.task, c.estimator);
+                Tuned {
+                    choice: Choice {
+                        sigma: opts.sigma.unwrap_or(t.sigma),
+                        step: t.step,
+                        step_size: t.step_size,
+                    },
+                    score: f64::NAN,
+                    tried: Vec::new(),
+                }
+            })
+            .collect()
+    };
+    let tune_rollouts = progress.done.load(Ordering::Relaxed);
+
+    // Evaluation runs.
+    progress.bar.set_message("comparing");
+    let jobs: Vec<(usize, u64)> = (0..configs.len())
+        .flat_map(|i| (0..opts.seeds as u64).map(move |s| (i, s)))
+        .collect();
+    let outcomes: Vec<Result<Outcome>> = jobs
+        .par_iter()
+        .map(|&(i, seed)| {
+            let cfg = configs[i];
+            let settings = run_settings(opts, cfg, Some(tuned[i].choice), seed, opts.rollouts)?;
+            run_one(task_of(tasks, cfg), &settings, &progress)
+        })
+        .collect();
+    progress.bar.finish_and_clear();
+    let mut runs: Vec<(String, Outcome)> = Vec::with_capacity(jobs.len());
+    let mut per_cfg: Vec<Vec<Outcome>> = vec![Vec::new(); configs.len()];
+    for (&(i, seed), o) in jobs.iter().zip(outcomes) {
+        let o = o?;
+        runs.push((format!("{}/seed{seed}", configs[i].name()), o.clone()));
+        per_cfg[i].push(o);
+    }
+    let eval_rollouts: u64 = runs.iter().map(|(_, o)| o.rollouts).sum();
+    let elapsed = start.elapsed().as_secs_f64();
+
+    let rows: Vec<Row> = configs
+        .iter()
+        .zip(&tuned)
+        .zip(&per_cfg)
+        .map(|((c, t), o)| row_of(*c, t.choice, o))
+        .collect();
+
+    // Metadata: the whole comparison.
+    let settings_json: serde_json::Map<String, Value> = configs
+        .iter()
+        .zip(&tuned)
+        .map(|(c, t)| {
+            let s = run_settings(opts, *c, Some(t.choice), 0, opts.rollouts)
+                .map(|s| serde_json::to_value(s).unwrap_or(Value::Null))
+                .unwrap_or(Value::Null);
+            (c.name(), s)
+        })
+        .collect();
+    let tuning_json: Vec<Value> = configs
+        .iter()
+        .zip(&tuned)
+        .map(|(c, t)| {
+            json!({
+                "policy": c.policy, "task": c.task, "estimator": c.estimator.name(),
+                "sigma": t.choice.sigma, "step": t.choice.step,
+                "step_size": t.choice.step_size, "score": t.score,
+                "grid": t.tried.iter()
+                    .map(|(k, s)| json!([k.sigma, k.step, k.step_size, s]))
+                    .collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let runs_json: serde_json::Map<String, Value> = runs
+        .iter()
+        .map(|(n, o)| {
+            (
+                n.clone(),
+                json!({ "diverged": o.diverged, "final_gap": o.final_gap() }),
+            )
+        })
+        .collect();
+    let meta = json!({
+        "command": "compare",
+        "policies": opts.policies,
+        "tasks": opts.tasks,
+        "estimators": opts.estimators.iter().map(|e| e.name()).collect::<Vec<_>>(),
+        "seeds": (0..opts.seeds as u64).collect::<Vec<_>>(),
+        "rollouts": opts.rollouts,
+        "tuning": {
+            "seeds": (0..opts.tune_seeds as u64).map(|s| TUNING_SEED_BASE + s).collect::<Vec<_>>(),
+            "rollouts": tune_budget,
+            "score": "median over tuning seeds of log10 of the final gap at the tuning budget; any divergence fails",
+            "diverged_gap": DIVERGED_GAP,
+            "results": tuning_json,
+        },
+        "settings": settings_json,
+        "runs": runs_json,
+    });
+
+    let mut files = Vec::new();
+    let mcap_path = staging.join("compare.mcap");
+    write_log(&mcap_path, &meta, tasks, &runs)?;
+    files.push(mcap_path.clone());
+    let md = results_md(&rows, opts.seeds, opts.rollouts);
+    for (name, text) in [
+        ("results.csv", results_csv(&rows)),
+        ("results.md", md.clone()),
+        (
+            "tuning.rs",
+            tuning_rs(
+                configs,
+                &tuned.iter().map(|t| t.choice).collect::<Vec<_>>(),
+                &format!(
+                    "`motorskill compare` ({} tuning seeds from {TUNING_SEED_BASE}, {tune_budget} rollouts each)",
+                    opts.tune_seeds
+                ),
+            ),
+        ),
+    ] {
+        let p = staging.join(name);
+        write_atomic(&p, text.as_bytes())?;
+        files.push(p);
+    }
+    let contents = read_log(&mcap_path)?;
+    files.extend(figures_from_log(&contents, staging)?);
+    Ok((
+        files,
+        Summary {
+            markdown: md,
+            tune_rollouts,
+            eval_rollouts,
+            elapsed_s: elapsed,
+        },
+    ))
+}

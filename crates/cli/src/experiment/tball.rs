@@ -1,0 +1,215 @@
+//! The T-ball experiment of Section 5.2 (`motorskill tball`): one eNAC run
+//! per seed from the imitated swing, keeping the best swing, and the median
+//! distance curve over the seeds.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::ops::ControlFlow;
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use motorskill_sim::learn::{IterationInfo, LearnConfig, Observer, learn};
+use motorskill_sim::tball_task::TballTask;
+
+use crate::log::foxglove::write_swing_scene;
+use crate::log::{LogObserver, RunLog};
+use crate::observers::{InterruptObserver, ProgressObserver};
+use crate::output::write_atomic;
+use crate::plot::{Axes, Series, xy_plot};
+
+/// Keeps the θ with the longest noise-free distance seen.
+pub struct BestSwing {
+    /// The best θ so far (empty before the first update).
+    pub theta: Vec<f64>,
+    /// Its noise-free distance, m.
+    pub distance: f64,
+    /// (rollouts, noise-free distance) at every update.
+    pub curve: Vec<(u64, f64)>,
+}
+
+impl BestSwing {
+    /// Nothing seen yet.
+    pub fn new() -> Self {
+        BestSwing {
+            theta: Vec::new(),
+            distance: f64::NEG_INFINITY,
+            curve: Vec::new(),
+        }
+    }
+}
+
+impl Default for BestSwing {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Observer for BestSwing {
+    fn observe(&mut self, info: &IterationInfo<'_>) -> ControlFlow<()> {
+        let d = extra(info, "distance");
+        self.curve.push((info.rollouts, d));
+        if d > self.distance || self.theta.is_empty() {
+            self.distance = d;
+            self.theta = info.theta.to_vec();
+        }
+        ControlFlow::Continue(())
+    }
+}
+
+/// The named extra scalar of an update (NaN if absent).
+pub fn extra(info: &IterationInfo<'_>, name: &str) -> f64 {
+    info.extras
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|e| e.1)
+        .unwrap_or(f64::NAN)
+}
+
+/// The outcome of one seed.
+pub struct SeedRun {
+    /// The JSON summary of the seed.
+    pub summary: serde_json::Value,
+    /// (rollouts, noise-free distance) at every update.
+    pub curve: Vec<(u64, f64)>,
+    /// Whether the run was stopped early.
+    pub interrupted: bool,
+}
+
+/// One learning run (one seed): eNAC from the imitation, best swing logged.
+///
+/// `run_name` is the log's run (`""` for a single seed); the 3-D scene of
+/// the best swing is logged once, for the run of `first_seed`. Unless
+/// `quiet`, every update is echoed on stderr.
+pub fn run_seed(
+    task: &TballTask,
+    config: &LearnConfig,
+    first_seed: u64,
+    quiet: bool,
+    run_name: &str,
+    mut log: Option<&mut RunLog>,
+    interrupt: &Arc<std::sync::atomic::AtomicBool>,
+) -> Result<SeedRun> {
+    let label = format!("tball seed {}", config.seed);
+    let mut progress = ProgressObserver::new(config.budget as u64, &label);
+    let mut stop = InterruptObserver(Arc::clone(interrupt));
+    let mut best = BestSwing::new();
+    let mut echo = |info: &IterationInfo<'_>| {
+        if !quiet {
+            eprintln!(
+                "seed {:3}  rollouts {:4}  distance {:6.2} m  return {:10.2}",
+                config.seed,
+                info.rollouts,
+                extra(info, "distance"),
+                info.noise_free_return
+            );
+        }
+        ControlFlow::Continue(())
+    };
+    let (result, log_error) = {
+        let mut log_obs = log.as_deref_mut().map(|l| {
+            LogObserver::new(l, run_name).with_extras(|info| {
+                info.extras
+                    .iter()
+                    .map(|(n, v)| (n.to_string(), *v))
+                    .collect::<BTreeMap<_, _>>()
+            })
+        });
+        let mut observers: Vec<&mut dyn Observer> =
+            vec![&mut progress, &mut stop, &mut best, &mut echo];
+        if let Some(o) = log_obs.as_mut() {
+            observers.push(o);
+        }
+        let r = learn(task, config, &mut observers);
+        (r, log_obs.and_then(|o| o.error))
+    };
+    progress.finish();
+    if let Some(e) = log_error {
+        return Err(e).context("writing the MCAP log failed");
+    }
+    let result = result?;
+    let final_swing = task.swing(&result.theta, false)?;
+    // The 3-D scene of the best swing, once (first seed) per log.
+    if let Some(l) = log
+        && (run_name.is_empty() || run_name == format!("seed{first_seed}"))
+    {
+        let best_swing = task.swing(&best.theta, true)?;
+        if let Some(rec) = &best_swing.episode.recording {
+            write_swing_scene(l, rec)?;
+        }
+    }
+    let summary = serde_json::json!({
+        "seed": config.seed,
+        "final_distance": final_swing.episode.distance,
+        "final_hit": final_swing.episode.hit,
+        "best_distance": best.distance,
+        "final_return": result.final_return,
+        "rollouts": result.rollouts,
+        "iterations": result.iterations,
+        "steps": result.steps,
+        "tracking_rms": final_swing.episode.tracking_rms,
+        "tracking_max": final_swing.episode.tracking_max,
+        "interrupted": result.stopped,
+        "distance_curve": best.curve.iter().map(|(r, d)| serde_json::json!([r, d])).collect::<Vec<_>>(),
+        "theta": result.theta,
+    });
+    Ok(SeedRun {
+        summary,
+        curve: best.curve,
+        interrupted: result.stopped,
+    })
+}
+
+/// Median, min and max of the noise-free distance over seeds at each rollout count.
+pub fn median_curve(runs: &[SeedRun]) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    let n = runs.iter().map(|r| r.curve.len()).min().unwrap_or(0);
+    let (mut xs, mut med, mut lo, mut hi) = (vec![], vec![], vec![], vec![]);
+    for i in 0..n {
+        let mut v: Vec<f64> = runs.iter().map(|r| r.curve[i].1).collect();
+        v.sort_by(f64::total_cmp);
+        let m = if v.len() % 2 == 1 {
+            v[v.len() / 2]
+        } else {
+            0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
+        };
+        xs.push(runs[0].curve[i].0 as f64);
+        med.push(m);
+        lo.push(v[0]);
+        hi.push(v[v.len() - 1]);
+    }
+    (xs, med, lo, hi)
+}
+
+/// Writes `tball_curve.csv` and the figure `tball_curve` (SVG and PNG) into
+/// `dir`: the median distance against rollouts with its min-to-max band.
+pub fn write_curve(
+    dir: &std::path::Path,
+    xs: &[f64],
+    med: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    seeds: usize,
+) -> Result<()> {
+    let mut csv = String::from("rollouts,median_distance,min_distance,max_distance\n");
+    for i in 0..xs.len() {
+        writeln!(csv, "{},{},{},{}", xs[i], med[i], lo[i], hi[i])?;
+    }
+    write_atomic(&dir.join("tball_curve.csv"), csv.as_bytes())?;
+    let series = Series::new(
+        format!("median of {seeds} seeds"),
+        xs.to_vec(),
+        med.to_vec(),
+    )
+    .with_band(lo.to_vec(), hi.to_vec());
+    xy_plot(
+        &dir.join("tball_curve"),
+        "T-ball: noise-free distance during eNAC learning (band: min to max over seeds)",
+        &Axes {
+            x_label: "rollouts".into(),
+            y_label: "distance p_x (m)".into(),
+            x_log: false,
+            y_log: false,
+        },
+        &[series],
+    )?;
+    Ok(())
+}
