@@ -1,22 +1,28 @@
-//! The motorskill command line as a library: each command's arguments and
-//! `run` function, plus the MCAP run log, plots and settings they share.
-//! The `motorskill` binary (`src/main.rs`) only parses and dispatches.
+//! The motorskill command line as a library.
+//!
+//! * [`commands`]: one module per command (clap arguments, wiring, printing);
+//!   the `motorskill` binary (`src/main.rs`) only parses and dispatches;
+//! * [`experiment`]: the compare experiment of Section 5.1 with its tuning
+//!   grid search and results tables, and the T-ball experiment of Section 5.2;
+//! * [`log`]: the MCAP run log (writer, reader, the observer that logs a
+//!   learning loop, Foxglove schemas and scene);
+//! * [`plot`]: the paper-style figures and the figures of a run log;
+//! * [`settings`] and [`tuning`]: the settings of a learning run and the tuned
+//!   defaults; [`observers`]: progress bar and Ctrl-C stop; [`output`]:
+//!   atomic output files; [`constants`] and [`util`]: what several modules
+//!   share.
+//!
+//! Commands use the library modules; the library modules never use
+//! commands.
 
-pub mod accuracy_cmd;
 pub mod commands;
 pub mod constants;
-pub mod estimate;
 pub mod experiment;
-pub mod learn;
 pub mod log;
 pub mod observers;
-pub mod optimum;
 pub mod output;
 pub mod plot;
-pub mod plot_cmd;
-pub mod rollout;
 pub mod settings;
-pub mod tball_cmd;
 pub mod tuning;
 pub mod util;
 

@@ -8,8 +8,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use motorskill_cli::commands::compare;
-use motorskill_cli::{accuracy_cmd, estimate, learn, optimum, plot_cmd, rollout, tball_cmd};
+use motorskill_cli::commands::{accuracy, compare, estimate, learn, optimum, plot, rollout, tball};
 
 /// Reinforcement learning of motor primitives with policy gradients
 /// (Peters & Schaal 2008).
@@ -27,9 +26,9 @@ enum Command {
     /// Compare all five estimators on both representations and tasks (Figs. 2-4).
     Compare(compare::CompareArgs),
     /// Draw the Fig. 2-4 plots from an MCAP log written by learn or compare.
-    Plot(plot_cmd::PlotArgs),
+    Plot(plot::PlotArgs),
     /// Imitate a swing, then learn to hit a ball off a tee with the 7-DOF arm (Section 5.2).
-    Tball(tball_cmd::TballArgs),
+    Tball(tball::TballArgs),
     /// Print the exact optimum θ* of a benchmark (SPEC 2.4).
     Optimum(optimum::OptimumArgs),
     /// Run one rollout and write its trajectory as CSV.
@@ -37,7 +36,7 @@ enum Command {
     /// Estimate a policy gradient from a rollout batch file (SPEC 3.1).
     Estimate(estimate::EstimateArgs),
     /// Measure each estimator's error against the exact gradient, by rollouts per estimate.
-    Accuracy(accuracy_cmd::AccuracyArgs),
+    Accuracy(accuracy::AccuracyArgs),
 }
 
 fn main() -> ExitCode {
@@ -45,12 +44,12 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Learn(args) => learn::run(&args),
         Command::Compare(args) => compare::run(&args),
-        Command::Plot(args) => plot_cmd::run(&args),
-        Command::Tball(args) => tball_cmd::run(&args),
+        Command::Plot(args) => plot::run(&args),
+        Command::Tball(args) => tball::run(&args),
         Command::Optimum(args) => optimum::run(&args),
         Command::Rollout(args) => rollout::run(&args),
         Command::Estimate(args) => estimate::run(&args),
-        Command::Accuracy(args) => accuracy_cmd::run(&args),
+        Command::Accuracy(args) => accuracy::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,4 +2,11 @@
 //! the library (experiments, run log, plots, settings) and what it prints.
 //! Commands do not use one another.
 
+pub mod accuracy;
 pub mod compare;
+pub mod estimate;
+pub mod learn;
+pub mod optimum;
+pub mod plot;
+pub mod rollout;
+pub mod tball;
