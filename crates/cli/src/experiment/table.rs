@@ -1,11 +1,10 @@
-//! The results of `motorskill compare` as text: one [`Row`] per
+//! The results of `motorskill compare` as text: one row per
 //! configuration (medians over the seeds), `results.csv`, `results.md`, and
 //! the tuned table `tuning.rs`.
 
 use std::fmt::Write as _;
 
-use super::compare::{Config, Outcome};
-use super::tuning::Choice;
+use super::runs::{Choice, Config, Outcome};
 use crate::constants::THRESHOLDS;
 use crate::settings::StepKind;
 use crate::util::quantile;

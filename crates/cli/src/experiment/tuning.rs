@@ -9,7 +9,9 @@ use motorskill_sim::benchmark::{PolicyKind, TaskKind};
 use motorskill_sim::learn::BenchmarkTask;
 use rayon::prelude::*;
 
-use super::compare::{CompareOptions, Config, Outcome, Progress, run_one, run_settings, task_of};
+use super::runs::{
+    Choice, CompareOptions, Config, Outcome, Progress, run_one, run_settings, task_of,
+};
 use crate::settings::{StepKind, step_kinds};
 use crate::util::quantile;
 
@@ -83,17 +85,6 @@ pub(super) struct Tuned {
     pub(super) score: f64,
     /// Every grid point tried: (choice, score).
     pub(super) tried: Vec<(Choice, f64)>,
-}
-
-/// What the search chooses for a configuration.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Choice {
-    /// Exploration σ.
-    pub sigma: f64,
-    /// Update rule.
-    pub step: StepKind,
-    /// α or ε.
-    pub step_size: f64,
 }
 
 /// Median of the tuning scores of one grid point (+∞ if any run diverged).

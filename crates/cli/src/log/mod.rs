@@ -62,6 +62,9 @@
 //!
 //! # Layout
 //!
+//! * [`channels`]: metadata names, encodings, topics, the simulated clock,
+//!   channel handles and the [`LogMessage`] trait;
+//! * [`error`]: the errors of a run log, [`LogError`];
 //! * [`records`]: the message types of the standard channels and their JSON
 //!   schemas;
 //! * [`writer`]: [`RunLog`], the writer;
@@ -70,11 +73,8 @@
 //!   loop;
 //! * [`foxglove`]: Foxglove schemas and the 3-D scene of the T-ball swing.
 
-use std::path::PathBuf;
-
-use serde::Serialize;
-use serde_json::Value;
-
+pub mod channels;
+pub mod error;
 pub mod foxglove;
 pub mod observer;
 pub mod reader;
@@ -84,117 +84,15 @@ pub mod writer;
 #[cfg(test)]
 mod tests;
 
+pub use channels::{
+    ChannelId, ITERATION_TOPIC, JOINT_STATES_TOPIC, LogMessage, MESSAGE_ENCODING,
+    METADATA_CONFIG_KEY, METADATA_NAME, METADATA_VERSION_KEY, ROLLOUT_TOPIC, SCHEMA_ENCODING,
+    TRAJECTORY_TOPIC, seconds_to_ns,
+};
+pub use error::LogError;
 pub use observer::LogObserver;
 pub use reader::{LogContents, RunContents, read_log};
 pub use records::{
     IterationRecord, JointStateRecord, RolloutRecord, TrajectoryPoint, TrajectoryRecord,
 };
 pub use writer::RunLog;
-
-/// Name of the metadata record holding the configuration and version.
-pub const METADATA_NAME: &str = "config";
-/// Metadata key of the resolved configuration (a JSON string).
-pub const METADATA_CONFIG_KEY: &str = "config";
-/// Metadata key of the program version.
-pub const METADATA_VERSION_KEY: &str = "version";
-/// Schema encoding of every channel.
-pub const SCHEMA_ENCODING: &str = "jsonschema";
-/// Message encoding of every channel.
-pub const MESSAGE_ENCODING: &str = "json";
-/// Topic suffix of the per-iteration records.
-pub const ITERATION_TOPIC: &str = "/learning/iteration";
-/// Topic suffix of the per-rollout returns.
-pub const ROLLOUT_TOPIC: &str = "/learning/rollout";
-/// Topic suffix of the noise-free movement, one message per time step.
-pub const TRAJECTORY_TOPIC: &str = "/trajectory";
-/// Topic suffix of the multi-joint positions, one message per time step.
-pub const JOINT_STATES_TOPIC: &str = "/joint_states";
-
-/// Nanoseconds per second of the simulated clock.
-const NS_PER_S: u64 = 1_000_000_000;
-
-/// Errors of writing or reading a run log.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum LogError {
-    /// The log file cannot be created (directory missing or not writable, or
-    /// the path is a directory).
-    #[error("cannot create log file {}: {reason}", path.display())]
-    Create {
-        /// The requested log path.
-        path: PathBuf,
-        /// Why it failed.
-        reason: String,
-    },
-    /// Writing to the log failed.
-    #[error("cannot write log file {}: {reason}", path.display())]
-    Write {
-        /// The log path.
-        path: PathBuf,
-        /// Why it failed.
-        reason: String,
-    },
-    /// A message could not be encoded as JSON.
-    #[error("cannot encode a message for topic {topic}: {reason}")]
-    Encode {
-        /// The channel's topic.
-        topic: String,
-        /// The serde_json error.
-        reason: String,
-    },
-    /// The log was already finished (or failed) and accepts no more writes.
-    #[error("log file {} is already finished", path.display())]
-    Finished {
-        /// The log path.
-        path: PathBuf,
-    },
-    /// A channel id that this log did not hand out.
-    #[error("unknown channel id {id}")]
-    UnknownChannel {
-        /// The raw id.
-        id: u16,
-    },
-    /// The log file cannot be read or is not a valid MCAP file.
-    #[error("cannot read log file {}: {reason}", path.display())]
-    Read {
-        /// The log path.
-        path: PathBuf,
-        /// Why it failed.
-        reason: String,
-    },
-    /// A record in the log does not have the expected shape.
-    #[error("bad record in log file {} (topic {topic}): {reason}", path.display())]
-    BadRecord {
-        /// The log path.
-        path: PathBuf,
-        /// The topic (or metadata name) of the record.
-        topic: String,
-        /// Why it failed.
-        reason: String,
-    },
-}
-
-/// Handle of a channel in a [`RunLog`] (a small `Copy` newtype of the MCAP
-/// channel id).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct ChannelId(u16);
-
-/// A message type with a JSON schema, for [`RunLog::add_channel_for`].
-pub trait LogMessage: Serialize {
-    /// Schema name (e.g. `"motorskill.IterationRecord"`,
-    /// `"foxglove.FrameTransforms"`; Foxglove recognises its own by name).
-    const SCHEMA_NAME: &'static str;
-    /// The JSON schema (draft 2020-12 style) of the serialized message.
-    fn json_schema() -> Value;
-}
-
-/// Converts seconds of the simulated clock to MCAP nanoseconds (negative and
-/// NaN become 0, values beyond u64 saturate).
-pub fn seconds_to_ns(seconds: f64) -> u64 {
-    if seconds.is_nan() || seconds <= 0.0 {
-        0
-    } else {
-        // `as` saturates for large finite values and +inf.
-        (seconds * NS_PER_S as f64).round() as u64
-    }
-}

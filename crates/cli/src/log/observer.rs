@@ -7,7 +7,9 @@ use std::ops::ControlFlow;
 
 use motorskill_sim::learn::{IterationInfo, Observer};
 
-use super::{IterationRecord, LogError, RunLog};
+use super::error::LogError;
+use super::records::IterationRecord;
+use super::writer::RunLog;
 
 /// Computes the named scalars of an iteration record.
 type ExtrasFn<'a> = Box<dyn Fn(&IterationInfo<'_>) -> BTreeMap<String, f64> + 'a>;

@@ -7,11 +7,13 @@ use std::path::Path;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
 
-use super::records::RolloutRecord;
-use super::{
-    ITERATION_TOPIC, IterationRecord, JOINT_STATES_TOPIC, JointStateRecord, LogError,
-    MESSAGE_ENCODING, METADATA_CONFIG_KEY, METADATA_NAME, METADATA_VERSION_KEY, ROLLOUT_TOPIC,
-    TRAJECTORY_TOPIC, TrajectoryPoint, TrajectoryRecord,
+use super::channels::{
+    ITERATION_TOPIC, JOINT_STATES_TOPIC, MESSAGE_ENCODING, METADATA_CONFIG_KEY, METADATA_NAME,
+    METADATA_VERSION_KEY, ROLLOUT_TOPIC, TRAJECTORY_TOPIC,
+};
+use super::error::LogError;
+use super::records::{
+    IterationRecord, JointStateRecord, RolloutRecord, TrajectoryPoint, TrajectoryRecord,
 };
 
 /// The records of one run read back from a log.

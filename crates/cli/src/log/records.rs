@@ -9,7 +9,7 @@ use motorskill_sim::learn::IterationInfo;
 use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::{Value, json};
 
-use super::LogMessage;
+use super::channels::LogMessage;
 
 /// One learning iteration (one update of θ, Table 1), logged on
 /// `/learning/iteration` at `log_time = iteration × 1 s`.

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use serde_json::{Value, json};
 
+use super::channels::NS_PER_S;
 use super::*;
 
 fn sample_iteration(m: u64) -> IterationRecord {

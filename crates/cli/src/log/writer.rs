@@ -11,12 +11,14 @@ use serde::Serialize;
 use serde_json::Value;
 use tempfile::TempPath;
 
-use super::records::RolloutRecord;
-use super::{
-    ChannelId, ITERATION_TOPIC, IterationRecord, JOINT_STATES_TOPIC, JointStateRecord, LogError,
-    LogMessage, MESSAGE_ENCODING, METADATA_CONFIG_KEY, METADATA_NAME, METADATA_VERSION_KEY,
-    NS_PER_S, ROLLOUT_TOPIC, SCHEMA_ENCODING, TRAJECTORY_TOPIC, TrajectoryPoint, TrajectoryRecord,
-    seconds_to_ns,
+use super::channels::{
+    ChannelId, ITERATION_TOPIC, JOINT_STATES_TOPIC, LogMessage, MESSAGE_ENCODING,
+    METADATA_CONFIG_KEY, METADATA_NAME, METADATA_VERSION_KEY, NS_PER_S, ROLLOUT_TOPIC,
+    SCHEMA_ENCODING, TRAJECTORY_TOPIC, seconds_to_ns,
+};
+use super::error::LogError;
+use super::records::{
+    IterationRecord, JointStateRecord, RolloutRecord, TrajectoryPoint, TrajectoryRecord,
 };
 
 type McapWriter = mcap::Writer<BufWriter<File>>;

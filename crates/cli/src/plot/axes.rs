@@ -2,8 +2,10 @@
 //! module for the rules), the floor of a logarithmic axis, axis ranges and
 //! tick labels.
 
-use super::LOG_FLOOR;
-use super::render::PanelSpec;
+use super::series::PanelSpec;
+
+/// Lowest value drawn on a logarithmic y axis.
+pub const LOG_FLOOR: f64 = 1e-12;
 
 /// Cleaned data of one panel: line segments and band polygons per series.
 pub(super) struct CleanSeries {
@@ -173,8 +175,7 @@ pub(super) fn linear_label(v: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::Series;
-    use crate::plot::render::SeriesRef;
+    use crate::plot::series::{Series, SeriesRef};
 
     #[test]
     fn bad_values_are_cleaned() {

@@ -4,9 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::PlotError;
-use super::render::{Figure, PanelSpec, SeriesRef, write_figure};
-use super::series::{Axes, MovementSeries, Panel, Series};
+use super::error::PlotError;
+use super::render::write_figure;
+use super::series::{Axes, Figure, MovementSeries, Panel, PanelSpec, Series, SeriesRef};
 
 /// Writes a Fig. 4 style grid of learning curves to `<stem>.svg` and
 /// `<stem>.png`: median normalised gap against rollouts, both axes

@@ -20,7 +20,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 
-use super::{Axes, MovementSeries, Panel, Series, learning_curves, movement_plot, xy_plot};
+use super::figures::{learning_curves, movement_plot, xy_plot};
+use super::series::{Axes, MovementSeries, Panel, Series};
 use crate::constants::DIVERGED_GAP;
 use crate::log::{LogContents, RunContents, TrajectoryRecord, read_log};
 use crate::util::quantile;

@@ -36,51 +36,22 @@
 //! # Layout
 //!
 //! * [`series`]: the data of a figure ([`Series`], [`Panel`],
-//!   [`MovementSeries`], [`Axes`]);
+//!   [`MovementSeries`], [`Axes`]) and its description for the renderer;
 //! * [`figures`]: the three kinds of figure above;
 //! * [`axes`]: data cleaning, axis ranges and tick labels;
+//! * [`error`]: the errors of a figure, [`PlotError`];
 //! * [`render`]: drawing a figure with plotters and writing its files;
 //! * [`from_log`]: the figures of an MCAP run log (`motorskill plot`).
 
-use std::path::PathBuf;
-
 pub mod axes;
+pub mod error;
 pub mod figures;
 pub mod from_log;
 pub mod render;
 pub mod series;
 
+pub use axes::LOG_FLOOR;
+pub use error::PlotError;
 pub use figures::{learning_curves, movement_plot, xy_plot};
 pub use from_log::{figures_from_log, plot_log};
 pub use series::{Axes, Band, MovementSeries, Panel, Series};
-
-/// Lowest value drawn on a logarithmic y axis.
-pub const LOG_FLOOR: f64 = 1e-12;
-
-/// Errors of writing a figure.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum PlotError {
-    /// The bundled font could not be registered.
-    #[error("cannot load the bundled font: {reason}")]
-    Font {
-        /// Why it failed.
-        reason: String,
-    },
-    /// A file could not be created or renamed.
-    #[error("cannot write figure {}: {reason}", path.display())]
-    Io {
-        /// The figure path.
-        path: PathBuf,
-        /// Why it failed.
-        reason: String,
-    },
-    /// Drawing failed.
-    #[error("cannot draw figure {}: {reason}", path.display())]
-    Draw {
-        /// The figure path.
-        path: PathBuf,
-        /// Why it failed.
-        reason: String,
-    },
-}

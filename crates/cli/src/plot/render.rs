@@ -1,5 +1,4 @@
-//! Drawing a figure with plotters: the figure description (panels of
-//! series), line styles, the shared legend, the bundled font, the charts,
+//! Drawing a figure with plotters: line styles, the shared legend, the bundled font, the charts,
 //! and writing `<stem>.svg` and `<stem>.png` atomically.
 
 use std::path::{Path, PathBuf};
@@ -10,48 +9,14 @@ use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::PlotError;
 use super::axes::{CleanSeries, axis_range, clean_panel, linear_label, log_label};
-use super::series::{Band, Series};
+use super::error::PlotError;
+use super::series::{Figure, PanelSpec};
 
 /// The bundled font (DejaVu Sans, Bitstream Vera licence).
 static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 /// Font family name under which the bundled font is registered.
 const FONT: &str = "sans-serif";
-
-pub(super) struct SeriesRef<'a> {
-    pub(super) name: &'a str,
-    pub(super) x: &'a [f64],
-    pub(super) y: &'a [f64],
-    pub(super) band: Option<&'a Band>,
-}
-
-impl<'a> From<&'a Series> for SeriesRef<'a> {
-    fn from(s: &'a Series) -> Self {
-        SeriesRef {
-            name: &s.name,
-            x: &s.x,
-            y: &s.y,
-            band: s.band.as_ref(),
-        }
-    }
-}
-
-pub(super) struct PanelSpec<'a> {
-    pub(super) title: String,
-    pub(super) x_label: String,
-    pub(super) y_label: String,
-    pub(super) x_log: bool,
-    pub(super) y_log: bool,
-    pub(super) series: Vec<SeriesRef<'a>>,
-}
-
-pub(super) struct Figure<'a> {
-    pub(super) title: String,
-    pub(super) cols: usize,
-    pub(super) size: (u32, u32),
-    pub(super) panels: Vec<PanelSpec<'a>>,
-}
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Dash {

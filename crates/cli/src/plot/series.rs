@@ -1,8 +1,7 @@
 //! The data of a figure: named series with optional bands, panels of
-//! learning curves, movements, and the axes of an x-y plot.
-
-#[cfg(doc)]
-use super::{learning_curves, movement_plot, xy_plot};
+//! learning curves, movements, and the axes of an x-y plot; and the
+//! description of a figure (panels of borrowed series) that the figures
+//! hand to the renderer.
 
 /// A shaded band around a [`Series`] (e.g. the inter-quartile range), given
 /// at the series' x values.
@@ -46,7 +45,7 @@ impl Series {
     }
 }
 
-/// One panel of [`learning_curves`]: a title such as `"spline, reach"` and its
+/// One panel of [`learning_curves`](super::figures::learning_curves): a title such as `"spline, reach"` and its
 /// series (one per estimator).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Panel {
@@ -56,7 +55,7 @@ pub struct Panel {
     pub series: Vec<Series>,
 }
 
-/// One movement of [`movement_plot`]: q, q̇, q̈ at times t.
+/// One movement of [`movement_plot`](super::figures::movement_plot): q, q̇, q̈ at times t.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct MovementSeries {
     /// Legend name (e.g. `"initial"`, `"analytic optimum"`, `"best learned"`).
@@ -71,7 +70,7 @@ pub struct MovementSeries {
     pub qdd: Vec<f64>,
 }
 
-/// Axis labels and scales of an [`xy_plot`].
+/// Axis labels and scales of an [`xy_plot`](super::figures::xy_plot).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Axes {
     /// Label of the x axis.
@@ -82,4 +81,40 @@ pub struct Axes {
     pub x_log: bool,
     /// Logarithmic y axis.
     pub y_log: bool,
+}
+
+// The description of a figure, as the renderer draws it.
+
+pub(super) struct SeriesRef<'a> {
+    pub(super) name: &'a str,
+    pub(super) x: &'a [f64],
+    pub(super) y: &'a [f64],
+    pub(super) band: Option<&'a Band>,
+}
+
+impl<'a> From<&'a Series> for SeriesRef<'a> {
+    fn from(s: &'a Series) -> Self {
+        SeriesRef {
+            name: &s.name,
+            x: &s.x,
+            y: &s.y,
+            band: s.band.as_ref(),
+        }
+    }
+}
+
+pub(super) struct PanelSpec<'a> {
+    pub(super) title: String,
+    pub(super) x_label: String,
+    pub(super) y_label: String,
+    pub(super) x_log: bool,
+    pub(super) y_log: bool,
+    pub(super) series: Vec<SeriesRef<'a>>,
+}
+
+pub(super) struct Figure<'a> {
+    pub(super) title: String,
+    pub(super) cols: usize,
+    pub(super) size: (u32, u32),
+    pub(super) panels: Vec<PanelSpec<'a>>,
 }

@@ -6,7 +6,7 @@ use serde_json::{Value, json};
 
 use super::geometry::{FrameTransform, FrameTransforms};
 use super::scene::SceneUpdate;
-use crate::log::LogMessage;
+use crate::log::channels::LogMessage;
 
 fn time_schema(title: &str, description: &str) -> Value {
     let sec = if title == "time" {

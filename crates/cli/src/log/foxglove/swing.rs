@@ -3,12 +3,17 @@
 
 use motorskill_sim::tball::{Recording, ShapeKind};
 
-use super::{
-    Color, CubePrimitive, CylinderPrimitive, FrameTransform, FrameTransforms, Pose, Quaternion,
-    SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3, add_frame_transforms_channel,
-    add_scene_update_channel, write_frame_transforms, write_scene_update,
+use super::channels::{
+    add_frame_transforms_channel, add_scene_update_channel, write_frame_transforms,
+    write_scene_update,
 };
-use crate::log::{JointStateRecord, LogError, RunLog};
+use super::geometry::{
+    Color, FrameTransform, FrameTransforms, Pose, Quaternion, Timestamp, Vector3,
+};
+use super::scene::{CubePrimitive, CylinderPrimitive, SceneEntity, SceneUpdate, SpherePrimitive};
+use crate::log::error::LogError;
+use crate::log::records::JointStateRecord;
+use crate::log::writer::RunLog;
 
 fn vec3(v: [f64; 3]) -> Vector3 {
     Vector3::new(v[0], v[1], v[2])

@@ -1,0 +1,201 @@
+//! One learning run of the comparison: the options of the whole comparison,
+//! a configuration, the σ, step rule and size chosen for it, the run's
+//! settings and outcome, and the shared rollout progress bar.
+
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use motorskill_estimators::EstimatorKind;
+use motorskill_sim::benchmark::{PolicyKind, TaskKind};
+use motorskill_sim::learn::{BenchmarkTask, IterationInfo, LearnError, learn};
+
+use crate::constants::DIVERGED_GAP;
+use crate::log::IterationRecord;
+use crate::settings::{PartialSettings, RunSettings, StepKind};
+
+/// What to compare and how (the options of `motorskill compare`).
+#[derive(Debug, Clone)]
+pub struct CompareOptions {
+    /// Output directory (created if missing).
+    pub out: PathBuf,
+    /// Evaluation seeds per configuration (seeds 0..S).
+    pub seeds: usize,
+    /// Rollout budget of every run.
+    pub rollouts: usize,
+    /// Rollouts per update M (default: as `learn`).
+    pub batch: Option<usize>,
+    /// Exploration σ on the accelerations [default: the tuning searches 1,
+    /// 0.3 and 0.1 per estimator; with --tune-seeds 0, the tuned table].
+    pub sigma: Option<f64>,
+    /// Exploration correlation ρ ∈ [0, 1) (default 0, white noise).
+    pub rho: Option<f64>,
+    /// Perturbation size δ of fd (default: as `learn`).
+    pub fd_delta: Option<f64>,
+    /// Reuse the same random numbers every update (PEGASUS, Section 5.1).
+    pub pegasus: bool,
+    /// Worker threads (0 = all cores). Does not change results.
+    pub threads: usize,
+    /// Representations to compare.
+    pub policies: Vec<PolicyKind>,
+    /// Tasks to compare.
+    pub tasks: Vec<TaskKind>,
+    /// Estimators to compare.
+    pub estimators: Vec<EstimatorKind>,
+    /// Tuning seeds of the step-size grid search (seeds 1000..1000+N); 0
+    /// skips the search and uses the built-in tuned table of `learn`.
+    pub tune_seeds: usize,
+    /// Rollout budget of the tuning runs [default: 1000, the budget of `learn`,
+    /// whose defaults this search sets]. The score is the final gap at it.
+    pub tune_rollouts: Option<usize>,
+}
+
+/// One configuration: a representation, a task and an estimator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Config {
+    /// Movement representation.
+    pub policy: PolicyKind,
+    /// Task.
+    pub task: TaskKind,
+    /// Estimator.
+    pub estimator: EstimatorKind,
+}
+
+impl Config {
+    /// `{policy}/{task}/{estimator}`, the prefix of its runs' names.
+    pub fn name(&self) -> String {
+        format!("{}/{}/{}", self.policy, self.task, self.estimator)
+    }
+}
+
+/// The outcome of one learning run.
+#[derive(Debug, Clone)]
+pub(super) struct Outcome {
+    /// Iteration records (with θ), iteration 0 first.
+    pub(super) records: Vec<IterationRecord>,
+    /// Whether it diverged.
+    pub(super) diverged: bool,
+    /// Learning rollouts used.
+    pub(super) rollouts: u64,
+}
+
+impl Outcome {
+    /// The gap after the last update (+∞ when diverged).
+    pub(super) fn final_gap(&self) -> f64 {
+        if self.diverged {
+            return f64::INFINITY;
+        }
+        self.records.last().map_or(f64::INFINITY, |r| r.gap)
+    }
+}
+
+/// What the search chooses for a configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Choice {
+    /// Exploration σ.
+    pub sigma: f64,
+    /// Update rule.
+    pub step: StepKind,
+    /// α or ε.
+    pub step_size: f64,
+}
+
+/// Resolved settings of one run.
+pub(super) fn run_settings(
+    opts: &CompareOptions,
+    cfg: Config,
+    choice: Option<Choice>,
+    seed: u64,
+    budget: usize,
+) -> Result<RunSettings> {
+    let partial = PartialSettings {
+        policy: Some(cfg.policy),
+        task: Some(cfg.task),
+        estimator: Some(cfg.estimator.name().to_string()),
+        batch: opts.batch,
+        rollouts: Some(budget),
+        sigma: choice.map(|c| c.sigma).or(opts.sigma),
+        rho: opts.rho,
+        step: choice.map(|c| c.step),
+        step_size: choice.map(|c| c.step_size),
+        seed: Some(seed),
+        pegasus: Some(opts.pegasus),
+        fd_delta: opts.fd_delta,
+        ..PartialSettings::default()
+    };
+    RunSettings::resolve(&partial).with_context(|| format!("invalid settings for {}", cfg.name()))
+}
+
+/// Runs one learning run, collecting its iteration records.
+pub(super) fn run_one(
+    task: &BenchmarkTask,
+    settings: &RunSettings,
+    progress: &Progress,
+) -> Result<Outcome> {
+    let config = settings.learn_config()?;
+    let mut records: Vec<IterationRecord> = Vec::new();
+    let mut blown_up = false;
+    let mut last_rollouts = 0;
+    let mut observer = |info: &IterationInfo<'_>| {
+        let record = IterationRecord::from_info(info);
+        let gap = record.gap;
+        records.push(record);
+        progress.add(info.rollouts - last_rollouts);
+        last_rollouts = info.rollouts;
+        if !(gap.is_finite() && gap <= DIVERGED_GAP) {
+            blown_up = true;
+            return ControlFlow::Break(());
+        }
+        ControlFlow::Continue(())
+    };
+    let result = learn(task, &config, &mut [&mut observer]);
+    let diverged = match result {
+        Ok(_) => blown_up,
+        Err(LearnError::Diverged { .. }) => true,
+        Err(e) => return Err(e).context(format!("{} seed {}", settings.estimator, settings.seed)),
+    };
+    progress.add(settings.rollouts as u64 - last_rollouts);
+    Ok(Outcome {
+        rollouts: records.last().map_or(0, |r| r.rollouts),
+        records,
+        diverged,
+    })
+}
+
+/// A thread-safe rollout counter with an optional progress bar.
+pub(super) struct Progress {
+    pub(super) bar: ProgressBar,
+    pub(super) done: AtomicU64,
+}
+
+impl Progress {
+    pub(super) fn new(total: u64) -> Self {
+        let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+        if let Ok(style) = ProgressStyle::with_template(
+            "{msg:>10} [{elapsed_precise}] {wide_bar} {percent:>3}% ({eta} left)",
+        ) {
+            bar.set_style(style);
+        }
+        Progress {
+            bar,
+            done: AtomicU64::new(0),
+        }
+    }
+    pub(super) fn add(&self, n: u64) {
+        self.done.fetch_add(n, Ordering::Relaxed);
+        self.bar.inc(n);
+    }
+}
+
+pub(super) fn task_of(
+    tasks: &[(PolicyKind, TaskKind, BenchmarkTask)],
+    cfg: Config,
+) -> &BenchmarkTask {
+    tasks
+        .iter()
+        .find(|(p, t, _)| *p == cfg.policy && *t == cfg.task)
+        .map(|x| &x.2)
+        .expect("every configuration's task is built")
+}
