@@ -3,7 +3,7 @@
 //! `optimum`).
 
 /// A run whose normalised gap exceeds this has diverged (it is stopped and
-/// counted like [`LearnError::Diverged`](motorskill_sim::learn::LearnError::Diverged)).
+/// counted like [`LearnError::Diverged`](motorskill_estimators::learn::LearnError::Diverged)).
 pub const DIVERGED_GAP: f64 = 1e6;
 /// Gap thresholds of the results table.
 pub const THRESHOLDS: [f64; 2] = [1e-2, 1e-3];

@@ -7,13 +7,16 @@
 //! * [`log`]: the MCAP run log (writer, reader, the observer that logs a
 //!   learning loop, Foxglove schemas and scene);
 //! * [`plot`]: the paper-style figures and the figures of a run log;
-//! * [`settings`] and [`tuning`]: the settings of a learning run and the tuned
-//!   defaults; [`observers`]: progress bar and Ctrl-C stop; [`output`]:
+//! * [`settings`]: the settings of a learning run (one type for flags and
+//!   TOML) resolved against the tuned defaults; [`observers`]: progress bar
+//!   and Ctrl-C stop; [`output`]:
 //!   atomic output files; [`constants`] and [`util`]: what several modules
 //!   share.
 //!
 //! Commands use the library modules; the library modules never use
 //! commands.
+
+#![warn(missing_docs)]
 
 pub mod commands;
 pub mod constants;
@@ -23,7 +26,6 @@ pub mod observers;
 pub mod output;
 pub mod plot;
 pub mod settings;
-pub mod tuning;
 pub mod util;
 
 /// An error and its causes as one line, `outer: cause: …`. A cause whose

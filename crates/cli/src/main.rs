@@ -29,11 +29,11 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Imitate a swing, then learn to hit a ball off a tee with the 7-DOF arm (Section 5.2).
     Tball(tball::TballArgs),
-    /// Print the exact optimum θ* of a benchmark (SPEC 2.4).
+    /// Print the exact optimum θ* of a benchmark (docs/definition.md §2.4).
     Optimum(optimum::OptimumArgs),
     /// Run one rollout and write its trajectory as CSV.
     Rollout(rollout::RolloutArgs),
-    /// Estimate a policy gradient from a rollout batch file (SPEC 3.1).
+    /// Estimate a policy gradient from a rollout batch file (docs/definition.md §3.1).
     Estimate(estimate::EstimateArgs),
     /// Measure each estimator's error against the exact gradient, by rollouts per estimate.
     Accuracy(accuracy::AccuracyArgs),

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use indicatif::{ProgressBar, ProgressStyle};
-use motorskill_sim::learn::{IterationInfo, Observer};
+use motorskill_estimators::learn::{IterationInfo, Observer};
 
 /// Set by the Ctrl-C handler; the learning loop stops at the next update.
 pub fn interrupt_flag() -> Arc<AtomicBool> {

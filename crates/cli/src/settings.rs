@@ -1,14 +1,18 @@
-//! Settings of a learning run: command-line flags, TOML files and the tuned
-//! defaults, resolved into a [`LearnConfig`].
+//! Settings of a learning run: one type ([`LearnSettings`]) for the
+//! command-line flags and the TOML file, resolved against the tuned defaults
+//! ([`motorskill_sim::tuned`]) into a method and a [`LearnConfig`].
 //!
 //! Precedence: built-in tuned defaults for the (policy, task, estimator) triple
 //! < `--config FILE` (TOML, unknown keys rejected) < explicit flags.
 
 use anyhow::{Context, Result, bail};
-use motorskill_estimators::{EstimatorKind, Regularization, StepRule};
+use motorskill_estimators::learn::{FdMethod, LearnConfig, Method, PolicyGradient};
+use motorskill_estimators::{
+    Enac, EnacTv, EstimatorKind, Gpomdp, GradientEstimator, Regularization, Reinforce, StepRule,
+};
 use motorskill_primitives::exploration::Exploration;
 use motorskill_sim::benchmark::{PolicyKind, TaskKind};
-use motorskill_sim::learn::LearnConfig;
+use motorskill_sim::tuned::{DEFAULT_BATCH, default_fd_delta};
 use serde::{Deserialize, Serialize};
 
 /// The update rule's kind (Table 1 / Eq. 35).
@@ -22,96 +26,91 @@ pub enum StepKind {
 }
 
 impl StepKind {
-    /// The name used on the command line, in TOML files and in `tuning.rs`.
+    /// The name used on the command line and in TOML files.
     pub fn name(self) -> &'static str {
         match self {
             StepKind::Fixed => "fixed",
             StepKind::Kl => "kl",
         }
     }
-
-    fn from_name(name: &str) -> Option<Self> {
-        [StepKind::Fixed, StepKind::Kl]
-            .into_iter()
-            .find(|k| k.name() == name)
-    }
 }
 
-/// Every option of a learning run, fully resolved.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Every option of a learning run, declared once: the flags of
+/// `motorskill learn` (clap, flattened into the command's arguments) and the
+/// keys of its TOML file (serde, unknown keys rejected). Unset fields take
+/// the tuned defaults in [`LearnSettings::resolve`], which returns the same
+/// type with every field set.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(deny_unknown_fields)]
-pub struct RunSettings {
-    /// Movement representation.
-    pub policy: PolicyKind,
-    /// Task.
-    pub task: TaskKind,
-    /// Estimator name.
-    pub estimator: String,
-    /// Rollouts per update M.
-    pub batch: usize,
-    /// Rollout budget.
-    pub rollouts: usize,
-    /// Exploration standard deviation σ on the accelerations.
-    pub sigma: f64,
-    /// Exploration correlation ρ between steps (0 = white).
-    pub rho: f64,
-    /// Update rule.
-    pub step: StepKind,
-    /// Learning rate α (fixed) or KL bound ε (kl).
-    pub step_size: f64,
-    /// Seed.
-    pub seed: u64,
-    /// Reuse the same random numbers every update (PEGASUS).
-    pub pegasus: bool,
-    /// Perturbation size δ of fd.
-    pub fd_delta: f64,
-    /// Tikhonov λ added to the averaged Fisher matrix (0 = the literal tables).
-    pub ridge: f64,
-    /// enac-tv only: piecewise-constant time-variant baselines (Section
-    /// 4.3.2); absent = one per step, the literal Table 6.
+pub struct LearnSettings {
+    /// Movement representation: dmp or spline [default: dmp].
+    #[arg(long, value_parser = parse_policy)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy: Option<PolicyKind>,
+    /// Task: reach (Eq. 51) or via (Eq. 52) [default: reach].
+    #[arg(long, value_parser = parse_task)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task: Option<TaskKind>,
+    /// Estimator: fd, reinforce, gpomdp, enac, enac-tv [default: enac].
+    #[arg(long)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<String>,
+    /// Rollouts per update M [default: 15].
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub batch: Option<usize>,
+    /// Rollout budget: total learning rollouts [default: 1000].
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rollouts: Option<usize>,
+    /// Exploration standard deviation σ on the accelerations [default: tuned by
+    /// compare].
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma: Option<f64>,
+    /// Exploration correlation ρ ∈ [0, 1) between steps [default: 0, white].
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rho: Option<f64>,
+    /// Update rule: fixed (Δθ = α g; for enac/enac-tv θ ← θ + αw) or kl
+    /// (½ΔθᵀFΔθ = ε, Eq. 35; natural estimators only) [default: tuned by
+    /// compare].
+    #[arg(long, value_enum)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step: Option<StepKind>,
+    /// Learning rate α (fixed) or KL bound ε (kl) [default: tuned by compare].
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_size: Option<f64>,
+    /// Seed of every random stream [default: 0].
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Reuse the same random numbers every update (PEGASUS, Section 5.1).
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pegasus: Option<bool>,
+    /// fd perturbation size δ [default: 1 for dmp, 0.01 for spline].
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fd_delta: Option<f64>,
+    /// Tikhonov λ for the Fisher solve [default: 0, the literal tables].
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ridge: Option<f64>,
+    /// enac-tv only: N piecewise-constant time-variant baselines instead of
+    /// one per step (Section 4.3.2) [default: one per step, the literal
+    /// Table 6].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tv_segments: Option<usize>,
-    /// Worker threads (0 = all cores). Does not change results.
-    pub threads: usize,
-}
-
-/// Partial settings from a TOML file or flags: every field optional.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PartialSettings {
-    /// See [`RunSettings::policy`].
-    pub policy: Option<PolicyKind>,
-    /// See [`RunSettings::task`].
-    pub task: Option<TaskKind>,
-    /// See [`RunSettings::estimator`].
-    pub estimator: Option<String>,
-    /// See [`RunSettings::batch`].
-    pub batch: Option<usize>,
-    /// See [`RunSettings::rollouts`].
-    pub rollouts: Option<usize>,
-    /// See [`RunSettings::sigma`].
-    pub sigma: Option<f64>,
-    /// See [`RunSettings::rho`].
-    pub rho: Option<f64>,
-    /// See [`RunSettings::step`].
-    pub step: Option<StepKind>,
-    /// See [`RunSettings::step_size`].
-    pub step_size: Option<f64>,
-    /// See [`RunSettings::seed`].
-    pub seed: Option<u64>,
-    /// See [`RunSettings::pegasus`].
-    pub pegasus: Option<bool>,
-    /// See [`RunSettings::fd_delta`].
-    pub fd_delta: Option<f64>,
-    /// See [`RunSettings::ridge`].
-    pub ridge: Option<f64>,
-    /// See [`RunSettings::tv_segments`].
-    pub tv_segments: Option<usize>,
-    /// See [`RunSettings::threads`].
+    /// Worker threads, 0 = all cores (results do not depend on it) [default: 0].
+    #[arg(long, allow_negative_numbers = true)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub threads: Option<usize>,
 }
 
-impl PartialSettings {
+impl LearnSettings {
     /// Reads a TOML file; unknown keys and wrong types are errors naming the key.
     pub fn from_toml_file(path: &std::path::Path) -> Result<Self> {
         let text = std::fs::read_to_string(path)
@@ -122,33 +121,31 @@ impl PartialSettings {
     }
 
     /// Overlays `other` on `self` (fields set in `other` win).
-    pub fn overlay(mut self, other: &PartialSettings) -> Self {
-        macro_rules! take {
-            ($($f:ident),*) => { $( if other.$f.is_some() { self.$f = other.$f.clone(); } )* };
+    #[must_use]
+    pub fn overlay(self, other: &LearnSettings) -> Self {
+        let o = other.clone();
+        Self {
+            policy: o.policy.or(self.policy),
+            task: o.task.or(self.task),
+            estimator: o.estimator.or(self.estimator),
+            batch: o.batch.or(self.batch),
+            rollouts: o.rollouts.or(self.rollouts),
+            sigma: o.sigma.or(self.sigma),
+            rho: o.rho.or(self.rho),
+            step: o.step.or(self.step),
+            step_size: o.step_size.or(self.step_size),
+            seed: o.seed.or(self.seed),
+            pegasus: o.pegasus.or(self.pegasus),
+            fd_delta: o.fd_delta.or(self.fd_delta),
+            ridge: o.ridge.or(self.ridge),
+            tv_segments: o.tv_segments.or(self.tv_segments),
+            threads: o.threads.or(self.threads),
         }
-        take!(
-            policy,
-            task,
-            estimator,
-            batch,
-            rollouts,
-            sigma,
-            rho,
-            step,
-            step_size,
-            seed,
-            pegasus,
-            fd_delta,
-            ridge,
-            tv_segments,
-            threads
-        );
-        self
     }
 }
 
-/// Tuning of one estimator on one (policy, task): the step rule and size chosen
-/// by the grid search of `motorskill compare` (see BENCHMARKS.md).
+/// Tuning of one estimator on one (policy, task): σ, step rule and size from
+/// the typed table of [`motorskill_sim::tuned`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tuning {
     /// Exploration σ.
@@ -160,20 +157,11 @@ pub struct Tuning {
 }
 
 /// Exploration σ per representation where the tuned table has no entry
-/// (SPEC leaves it open).
+/// (docs/definition.md leaves it open).
 pub fn default_sigma(policy: PolicyKind) -> f64 {
     match policy {
         PolicyKind::Dmp => 1.0,
         PolicyKind::Spline => 1.0,
-    }
-}
-
-/// Default fd perturbation δ per representation (DMP weights are O(10), spline
-/// nodes O(1)).
-pub fn default_fd_delta(policy: PolicyKind) -> f64 {
-    match policy {
-        PolicyKind::Dmp => 1.0,
-        PolicyKind::Spline => 0.01,
     }
 }
 
@@ -197,34 +185,52 @@ pub fn step_kinds(estimator: EstimatorKind) -> &'static [StepKind] {
     }
 }
 
-/// Tuned σ, step rule and size (from `motorskill compare`'s grid search at defaults).
+/// The [`StepKind`] and size of a step rule.
+pub fn step_parts(step: StepRule) -> (StepKind, f64) {
+    match step {
+        StepRule::Fixed { alpha } => (StepKind::Fixed, alpha),
+        StepRule::NaturalKl { epsilon } => (StepKind::Kl, epsilon),
+    }
+}
+
+/// The step rule of a kind and size.
+pub fn step_rule(kind: StepKind, size: f64) -> StepRule {
+    match kind {
+        StepKind::Fixed => StepRule::Fixed { alpha: size },
+        StepKind::Kl => StepRule::NaturalKl { epsilon: size },
+    }
+}
+
+/// Tuned σ, step rule and size (from `motorskill compare`'s grid search at
+/// defaults, [`motorskill_sim::tuned::TUNED`]).
 pub fn tuned(policy: PolicyKind, task: TaskKind, estimator: EstimatorKind) -> Tuning {
-    crate::tuning::TUNED
-        .iter()
-        .find(|(p, t, e, ..)| *p == policy.name() && *t == task.name() && *e == estimator.name())
-        .and_then(|&(_, _, _, sigma, k, step_size)| {
-            Some(Tuning {
-                sigma,
-                step: StepKind::from_name(k)?,
+    match motorskill_sim::tuned::lookup(policy, task, estimator) {
+        Some(row) => {
+            let (step, step_size) = step_parts(row.step);
+            Tuning {
+                sigma: row.sigma,
+                step,
                 step_size,
-            })
-        })
-        .unwrap_or(Tuning {
+            }
+        }
+        None => Tuning {
             sigma: default_sigma(policy),
             step: step_kind(estimator),
             step_size: if estimator.is_natural() { 1.0 } else { 1e-3 },
-        })
+        },
+    }
 }
 
-/// Default rollouts per update.
-pub const DEFAULT_BATCH: usize = 15;
 /// Default rollout budget of `learn`.
 pub const DEFAULT_ROLLOUTS: usize = 1000;
 
-impl RunSettings {
-    /// Resolves partial settings: policy, task and estimator default to dmp,
+impl LearnSettings {
+    /// Resolves the settings: policy, task and estimator default to dmp,
     /// reach and enac; everything else to the tuned defaults of that triple.
-    pub fn resolve(p: &PartialSettings) -> Result<Self> {
+    /// The result has every field set (except `tv_segments`, absent for the
+    /// literal Table 6) and builds a valid method.
+    pub fn resolve(&self) -> Result<Self> {
+        let p = self;
         let policy = p.policy.unwrap_or(PolicyKind::Dmp);
         let task = p.task.unwrap_or(TaskKind::Reach);
         let estimator = p.estimator.clone().unwrap_or_else(|| "enac".into());
@@ -242,68 +248,121 @@ impl RunSettings {
                 tuning.step.name()
             );
         }
-        let s = RunSettings {
-            policy,
-            task,
-            estimator,
-            batch: p.batch.unwrap_or(DEFAULT_BATCH),
-            rollouts: p.rollouts.unwrap_or(DEFAULT_ROLLOUTS),
-            sigma: p.sigma.unwrap_or(tuning.sigma),
-            rho: p.rho.unwrap_or(0.0),
-            step: p.step.unwrap_or(tuning.step),
-            step_size: p.step_size.unwrap_or(tuning.step_size),
-            seed: p.seed.unwrap_or(0),
-            pegasus: p.pegasus.unwrap_or(false),
-            fd_delta: p.fd_delta.unwrap_or(default_fd_delta(policy)),
-            ridge: p.ridge.unwrap_or(0.0),
+        let s = LearnSettings {
+            policy: Some(policy),
+            task: Some(task),
+            estimator: Some(estimator),
+            batch: Some(p.batch.unwrap_or(DEFAULT_BATCH)),
+            rollouts: Some(p.rollouts.unwrap_or(DEFAULT_ROLLOUTS)),
+            sigma: Some(p.sigma.unwrap_or(tuning.sigma)),
+            rho: Some(p.rho.unwrap_or(0.0)),
+            step: Some(p.step.unwrap_or(tuning.step)),
+            step_size: Some(p.step_size.unwrap_or(tuning.step_size)),
+            seed: Some(p.seed.unwrap_or(0)),
+            pegasus: Some(p.pegasus.unwrap_or(false)),
+            fd_delta: Some(p.fd_delta.unwrap_or(default_fd_delta(policy))),
+            ridge: Some(p.ridge.unwrap_or(0.0)),
             tv_segments: p.tv_segments,
-            threads: p.threads.unwrap_or(0),
+            threads: Some(p.threads.unwrap_or(0)),
         };
-        s.learn_config()?;
+        s.method(None)?;
         Ok(s)
+    }
+
+    fn get<T: Copy>(v: Option<T>, name: &str) -> Result<T> {
+        v.with_context(|| format!("setting {name} is not resolved"))
     }
 
     /// The estimator kind.
     pub fn estimator_kind(&self) -> Result<EstimatorKind> {
-        Ok(self.estimator.parse()?)
+        Ok(self.estimator.as_deref().unwrap_or("enac").parse()?)
     }
 
-    /// The library configuration (validated values; the task-dependent checks
-    /// happen in `learn`).
+    /// The loop's configuration of resolved settings.
     pub fn learn_config(&self) -> Result<LearnConfig> {
-        let estimator = self.estimator_kind()?;
-        if !(self.step_size.is_finite() && self.step_size > 0.0) {
-            bail!(
-                "invalid step-size {}: must be finite and > 0",
-                self.step_size
-            );
+        Ok(LearnConfig::default()
+            .budget(Self::get(self.rollouts, "rollouts")?)
+            .seed(Self::get(self.seed, "seed")?)
+            .pegasus(Self::get(self.pegasus, "pegasus")?))
+    }
+
+    /// The method of resolved settings (options that only one method takes
+    /// are checked here); `num_steps`, when known, bounds `tv_segments`.
+    pub fn method(&self, num_steps: Option<usize>) -> Result<Box<dyn Method>> {
+        let kind = self.estimator_kind()?;
+        let step_size = Self::get(self.step_size, "step_size")?;
+        let step = Self::get(self.step, "step")?;
+        let ridge = Self::get(self.ridge, "ridge")?;
+        let batch = Self::get(self.batch, "batch")?;
+        if !(step_size.is_finite() && step_size > 0.0) {
+            bail!("invalid step-size {step_size}: must be finite and > 0");
         }
-        if !(self.ridge.is_finite() && self.ridge >= 0.0) {
-            bail!("invalid ridge {}: must be finite and >= 0", self.ridge);
+        if !(ridge.is_finite() && ridge >= 0.0) {
+            bail!("invalid ridge {ridge}: must be finite and >= 0");
         }
-        let exploration = Exploration::ar1(self.sigma, self.rho)?;
-        Ok(LearnConfig {
-            estimator,
-            rollouts_per_update: self.batch,
-            budget: self.rollouts,
-            exploration,
-            step: match self.step {
-                StepKind::Fixed => StepRule::Fixed {
-                    alpha: self.step_size,
-                },
-                StepKind::Kl => StepRule::NaturalKl {
-                    epsilon: self.step_size,
-                },
-            },
-            seed: self.seed,
-            pegasus: self.pegasus,
-            fd_delta: self.fd_delta,
-            regularization: if self.ridge > 0.0 {
-                Regularization::Tikhonov { lambda: self.ridge }
-            } else {
-                Regularization::None
-            },
-            tv_segments: self.tv_segments,
+        let regularization = if ridge > 0.0 {
+            Regularization::Tikhonov { lambda: ridge }
+        } else {
+            Regularization::None
+        };
+        if let Some(n) = self.tv_segments {
+            if kind != EstimatorKind::EnacTv {
+                bail!(
+                    "invalid option tv-segments: only enac-tv has time-variant baselines, not {kind}"
+                );
+            }
+            if n == 0 || num_steps.is_some_and(|s| n > s) {
+                bail!(
+                    "invalid option tv-segments: must lie in 1..={} (the steps of an episode), got {n}",
+                    num_steps.map_or("S".to_string(), |s| s.to_string())
+                );
+            }
+        }
+        let rule = step_rule(step, step_size);
+        if kind == EstimatorKind::Fd {
+            if step == StepKind::Kl {
+                bail!("invalid option step: fd has no Fisher matrix; use a fixed learning rate");
+            }
+            let mut fd = FdMethod::new()
+                .rollouts(batch)
+                .delta(Self::get(self.fd_delta, "fd_delta")?)
+                .alpha(step_size);
+            if ridge > 0.0 {
+                fd = fd.regularization(regularization);
+            }
+            return Ok(Box::new(fd));
+        }
+        let exploration =
+            Exploration::ar1(Self::get(self.sigma, "sigma")?, Self::get(self.rho, "rho")?)?;
+        fn pg<E: GradientEstimator + Send + 'static>(
+            e: E,
+            exploration: Exploration,
+            batch: usize,
+            rule: StepRule,
+        ) -> Box<dyn Method> {
+            Box::new(
+                PolicyGradient::new(e, exploration)
+                    .rollouts(batch)
+                    .step(rule),
+            )
+        }
+        Ok(match kind {
+            EstimatorKind::Reinforce => pg(Reinforce::new(), exploration, batch, rule),
+            EstimatorKind::Gpomdp => pg(Gpomdp::new(), exploration, batch, rule),
+            EstimatorKind::Enac => pg(
+                Enac::new().regularization(regularization),
+                exploration,
+                batch,
+                rule,
+            ),
+            EstimatorKind::EnacTv => {
+                let mut tv = EnacTv::new().regularization(regularization);
+                if let Some(n) = self.tv_segments {
+                    tv = tv.time_segments(n);
+                }
+                pg(tv, exploration, batch, rule)
+            }
+            EstimatorKind::Fd => unreachable!("fd is built above"),
         })
     }
 }
@@ -325,33 +384,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn tuned_table_covers_every_default_configuration() {
-        for policy in [PolicyKind::Dmp, PolicyKind::Spline] {
-            for task in [TaskKind::Reach, TaskKind::Via] {
-                for e in ["fd", "reinforce", "gpomdp", "enac", "enac-tv"] {
-                    let kind: EstimatorKind = e.parse().unwrap();
-                    assert!(
-                        crate::tuning::TUNED.iter().any(|r| r.0 == policy.name()
-                            && r.1 == task.name()
-                            && r.2 == e
-                            && StepKind::from_name(r.4).is_some()
-                            && step_kinds(kind).contains(&StepKind::from_name(r.4).unwrap())
-                            && r.3 > 0.0
-                            && r.5 > 0.0),
-                        "{policy} {task} {e}"
-                    );
-                }
-            }
-        }
-    }
-
-    #[test]
     fn resolve_takes_the_tuned_sigma_and_rule() {
         let t = tuned(PolicyKind::Dmp, TaskKind::Reach, EstimatorKind::Enac);
-        let s = RunSettings::resolve(&PartialSettings::default()).unwrap();
+        let s = LearnSettings::default().resolve().unwrap();
         assert_eq!(
             (s.sigma, s.step, s.step_size),
-            (t.sigma, t.step, t.step_size)
+            (Some(t.sigma), Some(t.step), Some(t.step_size))
         );
     }
 
@@ -363,18 +401,18 @@ mod tests {
         } else {
             StepKind::Kl
         };
-        let p = PartialSettings {
+        let p = LearnSettings {
             step: Some(other),
             ..Default::default()
         };
-        let err = RunSettings::resolve(&p).unwrap_err().to_string();
+        let err = p.resolve().unwrap_err().to_string();
         assert!(err.contains("needs a step-size"), "{err}");
-        let p = PartialSettings {
+        let p = LearnSettings {
             step: Some(other),
             step_size: Some(0.5),
             ..Default::default()
         };
-        let s = RunSettings::resolve(&p).unwrap();
-        assert_eq!((s.step, s.step_size), (other, 0.5));
+        let s = p.resolve().unwrap();
+        assert_eq!((s.step, s.step_size), (Some(other), Some(0.5)));
     }
 }

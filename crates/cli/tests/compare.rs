@@ -99,12 +99,25 @@ fn small_compare_writes_every_output() {
 
     // tuning.rs has one row per configuration, with the CSV's step sizes.
     let tuning = std::fs::read_to_string(out_dir.join("tuning.rs")).unwrap();
-    assert!(tuning.contains("pub const TUNED: &[(&str, &str, &str, f64, &str, f64)] = &["));
+    // It is in the format of the typed table `motorskill_sim::tuned::TUNED`.
+    assert!(tuning.contains("pub const TUNED: &[Tuned] = &["));
     for r in &rows {
-        let rule = if r[4] == "alpha" { "fixed" } else { "kl" };
+        let step = if r[4] == "alpha" {
+            format!("StepRule::Fixed {{ alpha: {} }}", r[5])
+        } else {
+            format!("StepRule::NaturalKl {{ epsilon: {} }}", r[5])
+        };
+        let estimator = match r[2] {
+            "fd" => "Fd",
+            "reinforce" => "Reinforce",
+            "gpomdp" => "Gpomdp",
+            "enac" => "Enac",
+            "enac-tv" => "EnacTv",
+            other => panic!("unknown estimator {other}"),
+        };
         let row = format!(
-            "(\"dmp\", \"reach\", \"{}\", {}, \"{rule}\", {}),",
-            r[2], r[3], r[5]
+            "    tuned(\n        PolicyKind::Dmp,\n        TaskKind::Reach,\n        EstimatorKind::{estimator},\n        {},\n        {step},\n    ),",
+            r[3]
         );
         assert!(tuning.contains(&row), "{row} not in {tuning}");
     }

@@ -1,4 +1,4 @@
-//! `motorskill estimate` on small batch files (SPEC 3.1).
+//! `motorskill estimate` on small batch files (docs/definition.md §3.1).
 
 use std::path::PathBuf;
 
@@ -168,12 +168,12 @@ fn bad_inputs_are_one_line_errors_with_exit_code_2() {
         (
             "enac",
             r#"{"rollouts": [{"scores": [[NaN]], "rewards": [1]}]}"#,
-            "SPEC 3.1",
+            "docs/definition.md §3.1",
         ),
         (
             "enac",
             r#"{"rollouts": [{"scores": [[1e999]], "rewards": [1]}]}"#,
-            "SPEC 3.1",
+            "docs/definition.md §3.1",
         ),
         (
             "enac",
@@ -186,7 +186,7 @@ fn bad_inputs_are_one_line_errors_with_exit_code_2() {
             "missing field `rewards`",
         ),
         ("enac", r#"{"data": []}"#, "expected key `rollouts`"),
-        ("enac", "rollouts: 3", "SPEC 3.1"),
+        ("enac", "rollouts: 3", "docs/definition.md §3.1"),
         // Wrong file kind for the estimator.
         (
             "enac",

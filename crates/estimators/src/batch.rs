@@ -53,6 +53,7 @@ pub struct RolloutBatch {
     returns: Vec<f64>,
     perturbations: Vec<f64>,
     perturbed: Option<bool>,
+    block_returns: Vec<f64>,
     /// Boxed: keeps the batch (and enums holding one) small.
     totals: Box<Totals>,
 }
@@ -139,6 +140,7 @@ impl RolloutBatch {
             returns: Vec::new(),
             perturbations: Vec::new(),
             perturbed: None,
+            block_returns: Vec::new(),
             totals: Box::default(),
         }
     }
@@ -285,6 +287,38 @@ impl RolloutBatch {
         }
     }
 
+    /// Appends the per-block returns of the latest rollout: one return per
+    /// block of a block-diagonal Fisher matrix, e.g. the per-DOF returns R_j
+    /// of Eq. 53 (Section 5.2). A batch either carries them for every rollout
+    /// or for none; [`Enac`](crate::Enac) with
+    /// [`block_diagonal`](crate::Enac::block_diagonal) then fits each block to
+    /// its own return. Values must be finite; on error the batch is unchanged.
+    pub fn push_block_returns(&mut self, values: &[f64]) -> Result<(), EstimatorError> {
+        if self.len == 0 {
+            return Err(EstimatorError::EmptyBatch);
+        }
+        check_finite("block returns", self.len - 1, values)?;
+        if !self.block_returns.is_empty() {
+            let per = self.block_returns.len() / (self.len - 1).max(1);
+            if self.len == 1 || per != values.len() {
+                return Err(EstimatorError::LengthMismatch {
+                    what: "block returns",
+                    expected: if self.len == 1 { 0 } else { per },
+                    found: values.len(),
+                });
+            }
+        }
+        self.block_returns.extend_from_slice(values);
+        Ok(())
+    }
+
+    /// Per-block returns, rollout-major (`[m * B + b]`); empty when the
+    /// rollouts carry none (see [`push_block_returns`](Self::push_block_returns)).
+    #[must_use]
+    pub fn block_returns(&self) -> &[f64] {
+        &self.block_returns
+    }
+
     /// Number of rollouts M.
     #[must_use]
     pub fn len(&self) -> usize {
@@ -328,6 +362,7 @@ impl RolloutBatch {
         self.returns.clear();
         self.perturbations.clear();
         self.perturbed = None;
+        self.block_returns.clear();
         self.totals.clear();
     }
 

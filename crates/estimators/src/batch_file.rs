@@ -1,4 +1,4 @@
-//! The rollout batch file of SPEC 3.1 (input of `motorskill estimate`).
+//! The rollout batch file of docs/definition.md §3.1 (input of `motorskill estimate`).
 //!
 //! JSON, either
 //! `{"rollouts": [{"scores": [[ψ_0…], …, [ψ_H…]], "rewards": [r_0, …, r_H], "weights": [a_0, …]?}, …]}`
@@ -26,9 +26,9 @@ pub enum BatchFileError {
         #[source]
         source: std::io::Error,
     },
-    /// Not JSON, or JSON not in the SPEC 3.1 shape (unknown/missing key,
+    /// Not JSON, or JSON not in the docs/definition.md §3.1 shape (unknown/missing key,
     /// wrong type, number out of range).
-    #[error("batch file is not in the SPEC 3.1 format: {message}")]
+    #[error("batch file is not in the docs/definition.md §3.1 format: {message}")]
     Format {
         /// What is wrong.
         message: String,
@@ -269,9 +269,13 @@ mod tests {
             err(r#"{"rollouts": [{"scores": [[1]], "rewards": [1]}, {"scores": [[1], [2]], "rewards": [1, 2]}]}"#)
                 .contains("rollout 1 has 2 rewards")
         );
-        assert!(err(r#"{"rollouts": [{"scores": [[1]], "rewards": [NaN]}]}"#).contains("SPEC 3.1"));
         assert!(
-            err(r#"{"rollouts": [{"scores": [[1e999]], "rewards": [1]}]}"#).contains("SPEC 3.1")
+            err(r#"{"rollouts": [{"scores": [[1]], "rewards": [NaN]}]}"#)
+                .contains("docs/definition.md §3.1")
+        );
+        assert!(
+            err(r#"{"rollouts": [{"scores": [[1e999]], "rewards": [1]}]}"#)
+                .contains("docs/definition.md §3.1")
         );
         assert!(
             err(r#"{"rollouts": [{"scores": [["NaN"]], "rewards": [1]}]}"#)

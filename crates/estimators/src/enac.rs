@@ -2,7 +2,7 @@
 //! time-variant baseline (Table 6), with an optional block-diagonal Fisher
 //! matrix (Section 5.2).
 //!
-//! As SPEC 3 fixes, F, g, φ (Φ) and r̄ in both tables are **sums** over the M
+//! As docs/definition.md §3 fixes, F, g, φ (Φ) and r̄ in both tables are **sums** over the M
 //! rollouts (the M in Q only makes sense that way). The Fisher matrix
 //! reported in [`Estimate::fisher`] is the averaged one, F/M.
 
@@ -19,60 +19,31 @@ use crate::{
 /// regularisation is chosen.
 pub const DEFAULT_MAX_CONDITION: f64 = 1e12;
 
-/// The options both eNAC estimators share (regularisation of the Fisher
-/// solve, its condition limit, an optional block-diagonal Fisher matrix), with
-/// their builder methods. The struct's documentation opens the invocation;
-/// `$blocks_doc` documents `block_diagonal`; further `field: Type = default`
-/// entries add fields of that estimator alone.
-macro_rules! natural_estimator {
-    (
-        $(#[$meta:meta])* $name:ident, $blocks_doc:literal
-        $(, $field:ident: $ty:ty = $default:expr)*
-    ) => {
-        $(#[$meta])*
-        #[derive(Debug, Clone, PartialEq)]
-        pub struct $name {
-            regularization: Regularization,
-            max_condition: f64,
-            blocks: Option<Vec<usize>>,
-            $($field: $ty,)*
-        }
-
-        impl Default for $name {
-            fn default() -> Self {
-                Self {
-                    regularization: Regularization::None,
-                    max_condition: DEFAULT_MAX_CONDITION,
-                    blocks: None,
-                    $($field: $default,)*
-                }
-            }
-        }
-
-        impl $name {
-            /// No regularisation, condition limit [`DEFAULT_MAX_CONDITION`],
-            /// full Fisher matrix.
-            #[must_use]
-            pub fn new() -> Self {
-                Self::default()
-            }
-
-            solver_setters!(
-                "Limit on the Fisher condition number without regularisation
-                (`f64::INFINITY` switches the check off)."
-            );
-
-            #[doc = $blocks_doc]
-            #[must_use]
-            pub fn block_diagonal(mut self, sizes: Vec<usize>) -> Self {
-                self.blocks = Some(sizes);
-                self
-            }
-        }
-    };
+/// How a solving estimator (fd, eNAC, eNAC-tv) treats its linear system: the
+/// regularisation and, without one, the largest condition number accepted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveOptions {
+    /// Regularisation of the solve.
+    pub regularization: Regularization,
+    /// Limit on the condition number without regularisation
+    /// (`f64::INFINITY` switches the check off).
+    pub max_condition: f64,
 }
 
-fn check_options(reg: &Regularization, max_condition: f64) -> Result<(), EstimatorError> {
+impl Default for SolveOptions {
+    /// No regularisation, condition limit [`DEFAULT_MAX_CONDITION`].
+    fn default() -> Self {
+        Self {
+            regularization: Regularization::None,
+            max_condition: DEFAULT_MAX_CONDITION,
+        }
+    }
+}
+
+pub(crate) fn check_options(
+    reg: &Regularization,
+    max_condition: f64,
+) -> Result<(), EstimatorError> {
     reg.validate()?;
     if max_condition.is_nan() || max_condition < 1.0 {
         return Err(EstimatorError::InvalidParameter {
@@ -251,35 +222,67 @@ fn table5(
     })
 }
 
-natural_estimator! {
-    /// Episodic natural actor-critic with a constant baseline (Table 5).
-    ///
-    /// With T = Σ_k ψ_k and R = Σ_l a_l r_l per rollout, and sums over the
-    /// rollouts: F = Σ T Tᵀ, g = Σ T R, φ = Σ T, r̄ = Σ R;
-    /// Q = M⁻¹(1 + φᵀ(M F − φφᵀ)⁻¹φ), b = Q(r̄ − φᵀF⁻¹g), w = F⁻¹(g − φ b).
-    /// This equals the least-squares regression of R on [Tᵀ, 1] (Eq. 45); b is
-    /// the fitted J0 (Eq. 44).
-    ///
-    /// With [`block_diagonal`](Self::block_diagonal), the Fisher matrix is taken
-    /// as block-diagonal (one block per DOF, Section 5.2) and each block is
-    /// solved as its own Table 5 problem with its own J0.
-    ///
-    /// # Example
-    /// ```
-    /// use motorskill_estimators::{Enac, GradientEstimator, RolloutBatch};
-    /// // Returns exactly linear in the score sums: R = 2 T + 5.
-    /// let mut batch = RolloutBatch::new(1, 1);
-    /// for t in [-1.0, 0.5, 2.0] {
-    ///     batch.push(&[t], &[2.0 * t + 5.0], None)?;
-    /// }
-    /// let est = Enac::new().estimate(&batch)?;
-    /// assert!((est.gradient[0] - 2.0).abs() < 1e-12);
-    /// assert!((est.j0.unwrap() - 5.0).abs() < 1e-12);
-    /// # Ok::<(), motorskill_estimators::EstimatorError>(())
-    /// ```
-    Enac,
-    "Block-diagonal Fisher matrix with consecutive blocks of these sizes
-    (e.g. `vec![10; 7]` for a 7-DOF arm with 10 weights per DOF)."
+/// Episodic natural actor-critic with a constant baseline (Table 5).
+///
+/// With T = Σ_k ψ_k and R = Σ_l a_l r_l per rollout, and sums over the
+/// rollouts: F = Σ T Tᵀ, g = Σ T R, φ = Σ T, r̄ = Σ R;
+/// Q = M⁻¹(1 + φᵀ(M F − φφᵀ)⁻¹φ), b = Q(r̄ − φᵀF⁻¹g), w = F⁻¹(g − φ b).
+/// This equals the least-squares regression of R on [Tᵀ, 1] (Eq. 45); b is
+/// the fitted J0 (Eq. 44).
+///
+/// With [`block_diagonal`](Self::block_diagonal), the Fisher matrix is taken
+/// as block-diagonal (one block per DOF, Section 5.2) and each block is
+/// solved as its own Table 5 problem with its own J0.
+///
+/// # Example
+/// ```
+/// use motorskill_estimators::{Enac, GradientEstimator, RolloutBatch};
+/// // Returns exactly linear in the score sums: R = 2 T + 5.
+/// let mut batch = RolloutBatch::new(1, 1);
+/// for t in [-1.0, 0.5, 2.0] {
+///     batch.push(&[t], &[2.0 * t + 5.0], None)?;
+/// }
+/// let est = Enac::new().estimate(&batch)?;
+/// assert!((est.gradient[0] - 2.0).abs() < 1e-12);
+/// assert!((est.j0.unwrap() - 5.0).abs() < 1e-12);
+/// # Ok::<(), motorskill_estimators::EstimatorError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Enac {
+    solve: SolveOptions,
+    blocks: Option<Vec<usize>>,
+}
+
+impl Enac {
+    /// No regularisation, condition limit [`DEFAULT_MAX_CONDITION`], full
+    /// Fisher matrix.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Chooses the regularisation of the Fisher solve.
+    #[must_use]
+    pub fn regularization(mut self, reg: Regularization) -> Self {
+        self.solve.regularization = reg;
+        self
+    }
+
+    /// Limit on the Fisher condition number without regularisation
+    /// (`f64::INFINITY` switches the check off).
+    #[must_use]
+    pub fn max_condition(mut self, limit: f64) -> Self {
+        self.solve.max_condition = limit;
+        self
+    }
+
+    /// Block-diagonal Fisher matrix with consecutive blocks of these sizes
+    /// (e.g. `vec![10; 7]` for a 7-DOF arm with 10 weights per DOF).
+    #[must_use]
+    pub fn block_diagonal(mut self, sizes: Vec<usize>) -> Self {
+        self.blocks = Some(sizes);
+        self
+    }
 }
 
 impl Enac {
@@ -321,7 +324,7 @@ impl Enac {
         blocks: &[usize],
         returns: impl Fn(usize) -> &'a [f64],
     ) -> Result<Estimate, EstimatorError> {
-        check_options(&self.regularization, self.max_condition)?;
+        check_options(&self.solve.regularization, self.solve.max_condition)?;
         let k = batch.num_params();
         let m = batch.len();
         let mut gradient = Vec::with_capacity(k);
@@ -330,15 +333,15 @@ impl Enac {
         let mut cond: Option<Cond1> = None;
         let mut off = 0;
         for (bi, &n) in blocks.iter().enumerate() {
-            check_rollouts("enac", &self.regularization, m, n)?;
+            check_rollouts("enac", &self.solve.regularization, m, n)?;
             let sol = table5(
                 batch.score_sums(),
                 k,
                 off,
                 n,
                 returns(bi),
-                &self.regularization,
-                self.max_condition,
+                &self.solve.regularization,
+                self.solve.max_condition,
             )?;
             gradient.extend_from_slice(&sol.w);
             j0s.push(sol.j0);
@@ -370,7 +373,7 @@ impl GradientEstimator for Enac {
     }
 
     fn min_rollouts(&self, num_params: usize) -> usize {
-        if self.regularization.is_none() {
+        if self.solve.regularization.is_none() {
             let largest = match &self.blocks {
                 Some(b) => b.iter().copied().max().unwrap_or(num_params),
                 None => num_params,
@@ -381,9 +384,16 @@ impl GradientEstimator for Enac {
         }
     }
 
+    fn check_options(&self, _num_steps: usize) -> Result<(), EstimatorError> {
+        check_options(&self.solve.regularization, self.solve.max_condition)
+    }
+
     fn estimate(&self, batch: &RolloutBatch) -> Result<Estimate, EstimatorError> {
         if batch.is_empty() {
             return Err(EstimatorError::EmptyBatch);
+        }
+        if self.blocks.is_some() && !batch.block_returns().is_empty() {
+            return self.estimate_block_returns(batch, batch.block_returns());
         }
         let blocks = resolve_blocks(&self.blocks, batch.num_params())?;
         let returns = batch.returns();
@@ -593,23 +603,55 @@ fn table6_solve(
     Ok(Table6 { w, b, fisher, cond })
 }
 
-natural_estimator! {
-    /// Episodic natural actor-critic with a time-variant baseline (Table 6),
-    /// literally: one baseline term b_k per time step (S = H + 1 of them; the
-    /// "K" of Table 6 is the number of time steps).
-    ///
-    /// With c_k = Σ_{l≤k} ψ_l and sums over the rollouts:
-    /// F = Σ Σ_k c_k ψ_kᵀ (not symmetric: LU with partial pivoting),
-    /// g = Σ Σ_k c_k a_k r_k, Φ = [φ_0 … φ_H], φ_h = Σ c_h, r̄_h = Σ a_h r_h;
-    /// b = Q(r̄ − ΦᵀF⁻¹g), Q = M⁻¹(I + Φᵀ(M F − ΦΦᵀ)⁻¹Φ), w = F⁻¹(g − Φ b).
-    /// The S×S matrix Q is never formed; it is applied to vectors. Φ, g and r̄
-    /// are sums the [`RolloutBatch`] accumulates at push time; F is summed when
-    /// the estimate asks for it (only this estimator needs it), so an estimate
-    /// costs O(M·S·K² + K³).
-    EnacTv,
-    "Block-diagonal Fisher matrix: each block is its own Table 6 problem
-    with its own S baselines.",
-    segments: Option<usize> = None
+/// Episodic natural actor-critic with a time-variant baseline (Table 6),
+/// literally: one baseline term b_k per time step (S = H + 1 of them; the
+/// "K" of Table 6 is the number of time steps).
+///
+/// With c_k = Σ_{l≤k} ψ_l and sums over the rollouts:
+/// F = Σ Σ_k c_k ψ_kᵀ (not symmetric: LU with partial pivoting),
+/// g = Σ Σ_k c_k a_k r_k, Φ = [φ_0 … φ_H], φ_h = Σ c_h, r̄_h = Σ a_h r_h;
+/// b = Q(r̄ − ΦᵀF⁻¹g), Q = M⁻¹(I + Φᵀ(M F − ΦΦᵀ)⁻¹Φ), w = F⁻¹(g − Φ b).
+/// The S×S matrix Q is never formed; it is applied to vectors. Φ, g and r̄
+/// are sums the [`RolloutBatch`] accumulates at push time; F is summed when
+/// the estimate asks for it (only this estimator needs it), so an estimate
+/// costs O(M·S·K² + K³).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EnacTv {
+    solve: SolveOptions,
+    blocks: Option<Vec<usize>>,
+    segments: Option<usize>,
+}
+
+impl EnacTv {
+    /// No regularisation, condition limit [`DEFAULT_MAX_CONDITION`], full
+    /// Fisher matrix.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Chooses the regularisation of the Fisher solve.
+    #[must_use]
+    pub fn regularization(mut self, reg: Regularization) -> Self {
+        self.solve.regularization = reg;
+        self
+    }
+
+    /// Limit on the Fisher condition number without regularisation
+    /// (`f64::INFINITY` switches the check off).
+    #[must_use]
+    pub fn max_condition(mut self, limit: f64) -> Self {
+        self.solve.max_condition = limit;
+        self
+    }
+
+    /// Block-diagonal Fisher matrix: each block is its own Table 6 problem with
+    /// its own S baselines.
+    #[must_use]
+    pub fn block_diagonal(mut self, sizes: Vec<usize>) -> Self {
+        self.blocks = Some(sizes);
+        self
+    }
 }
 
 impl EnacTv {
@@ -633,7 +675,7 @@ impl GradientEstimator for EnacTv {
     }
 
     fn min_rollouts(&self, num_params: usize) -> usize {
-        if self.regularization.is_none() {
+        if self.solve.regularization.is_none() {
             let largest = match &self.blocks {
                 Some(b) => b.iter().copied().max().unwrap_or(num_params),
                 None => num_params,
@@ -644,11 +686,23 @@ impl GradientEstimator for EnacTv {
         }
     }
 
+    fn check_options(&self, num_steps: usize) -> Result<(), EstimatorError> {
+        check_options(&self.solve.regularization, self.solve.max_condition)?;
+        match self.segments {
+            Some(n) if !(1..=num_steps).contains(&n) => Err(EstimatorError::InvalidParameter {
+                name: "time segments",
+                value: n as f64,
+                reason: "must lie in 1..=S, the number of steps",
+            }),
+            _ => Ok(()),
+        }
+    }
+
     fn estimate(&self, batch: &RolloutBatch) -> Result<Estimate, EstimatorError> {
         if batch.is_empty() {
             return Err(EstimatorError::EmptyBatch);
         }
-        check_options(&self.regularization, self.max_condition)?;
+        check_options(&self.solve.regularization, self.solve.max_condition)?;
         let k = batch.num_params();
         let m = batch.len();
         let blocks = resolve_blocks(&self.blocks, k)?;
@@ -671,14 +725,14 @@ impl GradientEstimator for EnacTv {
         };
         let full = batch.tv_fisher_sum();
         for &n in &blocks {
-            check_rollouts("enac-tv", &self.regularization, m, n)?;
+            check_rollouts("enac-tv", &self.solve.regularization, m, n)?;
             let sol = table6(
                 batch,
                 &full,
                 off,
                 n,
-                &self.regularization,
-                self.max_condition,
+                &self.solve.regularization,
+                self.solve.max_condition,
                 segs.as_deref(),
             )?;
             gradient.extend_from_slice(&sol.w);

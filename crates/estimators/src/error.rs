@@ -117,6 +117,13 @@ pub enum EstimatorError {
     /// A batch would mix rollouts with and without parameter perturbations.
     #[error("a batch cannot mix perturbed (finite-difference) and exploring rollouts")]
     MixedBatch,
+    /// A learning method got another kind of batch than it requested
+    /// ([`learn::Request`](crate::learn::Request)).
+    #[error("the method asked for {expected} rollouts but got another kind of batch")]
+    WrongBatch {
+        /// "explored" or "evaluated".
+        expected: &'static str,
+    },
     /// Block sizes for a block-diagonal Fisher do not partition the parameters.
     #[error(
         "block sizes {sizes:?} must all be positive and sum to the number of parameters {num_params}"

@@ -6,6 +6,7 @@ use rand::{Rng, RngExt};
 use crate::linalg::{Cholesky, condition_symmetric, pinv_solve_symmetric};
 use crate::{
     Estimate, EstimatorError, EstimatorKind, GradientEstimator, Regularization, RolloutBatch,
+    SolveOptions,
 };
 
 /// Reference value J_ref of a finite-difference design (Section 2.1).
@@ -117,19 +118,9 @@ fn check_delta(delta: f64) -> Result<(), EstimatorError> {
 /// assert!((est.gradient[0] - 3.0).abs() < 1e-12 && (est.gradient[1] + 1.0).abs() < 1e-12);
 /// # Ok::<(), motorskill_estimators::EstimatorError>(())
 /// ```
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct FiniteDifference {
-    regularization: Regularization,
-    max_condition: f64,
-}
-
-impl Default for FiniteDifference {
-    fn default() -> Self {
-        Self {
-            regularization: Regularization::None,
-            max_condition: crate::enac::DEFAULT_MAX_CONDITION,
-        }
-    }
+    solve: SolveOptions,
 }
 
 impl FiniteDifference {
@@ -139,7 +130,20 @@ impl FiniteDifference {
         Self::default()
     }
 
-    solver_setters!("Limit on the condition number of D̃ᵀD̃ without regularisation.");
+    /// Chooses the regularisation of the perturbation solve.
+    #[must_use]
+    pub fn regularization(mut self, reg: Regularization) -> Self {
+        self.solve.regularization = reg;
+        self
+    }
+
+    /// Limit on the condition number of D̃ᵀD̃ without regularisation
+    /// (`f64::INFINITY` switches the check off).
+    #[must_use]
+    pub fn max_condition(mut self, limit: f64) -> Self {
+        self.solve.max_condition = limit;
+        self
+    }
 
     /// Eq. (13) from l×K row-major `perturbations` and their `returns` Ĵ_i.
     pub fn estimate_fd(
@@ -148,7 +152,7 @@ impl FiniteDifference {
         returns: &[f64],
     ) -> Result<Estimate, EstimatorError> {
         const NAME: &str = "perturbation scatter ΔΘᵀΔΘ (Eq. 13)";
-        self.regularization.validate()?;
+        self.solve.regularization.validate()?;
         let l = returns.len();
         if l == 0 {
             return Err(EstimatorError::EmptyBatch);
@@ -177,7 +181,7 @@ impl FiniteDifference {
                 index: 0,
             });
         }
-        if self.regularization.is_none() && l < k + 1 {
+        if self.solve.regularization.is_none() && l < k + 1 {
             return Err(EstimatorError::NotEnoughRollouts {
                 estimator: "fd",
                 needed: k + 1,
@@ -212,14 +216,14 @@ impl FiniteDifference {
         }
         crate::linalg::check_finite_matrix(&a, NAME)?;
         let cond = condition_symmetric(&a, k).value();
-        let g = match self.regularization {
+        let g = match self.solve.regularization {
             Regularization::PseudoInverse { rcond } => pinv_solve_symmetric(&a, k, &rhs, rcond)?,
             reg => {
-                if reg.is_none() && cond > self.max_condition {
+                if reg.is_none() && cond > self.solve.max_condition {
                     return Err(EstimatorError::IllConditioned {
                         matrix: NAME,
                         condition_number: cond,
-                        limit: self.max_condition,
+                        limit: self.solve.max_condition,
                     });
                 }
                 if let Regularization::Tikhonov { lambda } = reg {
@@ -251,11 +255,15 @@ impl GradientEstimator for FiniteDifference {
     }
 
     fn min_rollouts(&self, num_params: usize) -> usize {
-        if self.regularization.is_none() {
+        if self.solve.regularization.is_none() {
             num_params + 1
         } else {
             2
         }
+    }
+
+    fn check_options(&self, _num_steps: usize) -> Result<(), EstimatorError> {
+        crate::enac::check_options(&self.solve.regularization, self.solve.max_condition)
     }
 
     /// Uses the perturbations stored with

@@ -19,7 +19,7 @@
 //! parameter change; [`Convergence`] is the test of Table 1 line 4. The
 //! [`lqr`] module is the test bed of Example 2 / Fig. 1 with a closed-form
 //! return, gradient and Fisher matrix; [`batch_file`] reads the JSON batch
-//! files of SPEC 3.1.
+//! files of docs/definition.md §3.1.
 //!
 //! All linear algebra goes through faer, sequentially, so every result is
 //! bit-identical across runs and thread counts.
@@ -36,27 +36,7 @@
 //! # Ok::<(), motorskill_estimators::EstimatorError>(())
 //! ```
 
-/// The builder setters every solving estimator shares (fd, eNAC, eNAC-tv):
-/// `regularization` and `max_condition`, the latter documented by
-/// `$condition_doc`. Expands inside an `impl` block of a type with fields
-/// `regularization: Regularization` and `max_condition: f64`.
-macro_rules! solver_setters {
-    ($condition_doc:literal) => {
-        /// Chooses the regularisation.
-        #[must_use]
-        pub fn regularization(mut self, reg: Regularization) -> Self {
-            self.regularization = reg;
-            self
-        }
-
-        #[doc = $condition_doc]
-        #[must_use]
-        pub fn max_condition(mut self, limit: f64) -> Self {
-            self.max_condition = limit;
-            self
-        }
-    };
-}
+#![warn(missing_docs)]
 
 mod batch;
 pub mod batch_file;
@@ -64,6 +44,7 @@ mod enac;
 mod error;
 mod estimate;
 mod fd;
+pub mod learn;
 mod linalg;
 pub mod lqr;
 mod step;
@@ -73,7 +54,7 @@ use std::fmt;
 use std::str::FromStr;
 
 pub use batch::RolloutBatch;
-pub use enac::{DEFAULT_MAX_CONDITION, Enac, EnacTv};
+pub use enac::{DEFAULT_MAX_CONDITION, Enac, EnacTv, SolveOptions};
 pub use error::EstimatorError;
 pub use estimate::{Estimate, Fisher};
 pub use fd::{FdReference, FiniteDifference, kiefer_wolfowitz, spsa};
@@ -95,6 +76,27 @@ pub trait GradientEstimator {
     /// The fewest rollouts for which [`estimate`](Self::estimate) can succeed
     /// with these options on `num_params` parameters.
     fn min_rollouts(&self, num_params: usize) -> usize;
+
+    /// Checks the options against rollouts of `num_steps` steps, before any
+    /// batch is estimated (bad regularisation, segments out of range, …).
+    fn check_options(&self, _num_steps: usize) -> Result<(), EstimatorError> {
+        Ok(())
+    }
+}
+
+impl<E: GradientEstimator + ?Sized> GradientEstimator for Box<E> {
+    fn kind(&self) -> EstimatorKind {
+        (**self).kind()
+    }
+    fn estimate(&self, batch: &RolloutBatch) -> Result<Estimate, EstimatorError> {
+        (**self).estimate(batch)
+    }
+    fn min_rollouts(&self, num_params: usize) -> usize {
+        (**self).min_rollouts(num_params)
+    }
+    fn check_options(&self, num_steps: usize) -> Result<(), EstimatorError> {
+        (**self).check_options(num_steps)
+    }
 }
 
 /// The five estimators, by their command-line names.

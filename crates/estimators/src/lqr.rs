@@ -1,4 +1,4 @@
-//! The linear-quadratic regulator of Example 2 / Fig. 1 (SPEC 4): a test bed
+//! The linear-quadratic regulator of Example 2 / Fig. 1 (docs/definition.md §4): a test bed
 //! with an exactly known expected return, gradient and Fisher matrix.
 //!
 //! # Model

@@ -136,6 +136,13 @@ impl Convergence {
     /// whether the test is now met.
     pub fn observe(&mut self, step: &[f64], mean_return: f64) -> bool {
         let norm = step.iter().map(|v| v * v).sum::<f64>().sqrt();
+        self.observe_norm(norm, mean_return)
+    }
+
+    /// Records one iteration by its step norm ‖Δθ‖ and the batch's mean
+    /// return, and tells whether the test is now met. As an
+    /// [`Observer`](crate::learn::Observer) of the loop, the test stops a run.
+    pub fn observe_norm(&mut self, norm: f64, mean_return: f64) -> bool {
         self.history.push_back((norm, mean_return));
         if self.history.len() > self.window {
             self.history.pop_front();

@@ -14,7 +14,7 @@ use crate::{Estimate, EstimatorError, EstimatorKind, Fisher, GradientEstimator, 
 pub enum VanillaBaseline {
     /// The optimal per-element baseline of the table (Eq. 27–29). Where its
     /// denominator is zero (a score that is zero in every rollout), the
-    /// baseline is zero (SPEC 3).
+    /// baseline is zero (docs/definition.md §3).
     #[default]
     Optimal,
     /// No baseline, b = 0 (Eq. 21 with b = 0): exactly unbiased, high variance.

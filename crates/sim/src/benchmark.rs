@@ -1,6 +1,6 @@
-//! The 1-DOF benchmark tasks of Section 5.1 (SPEC 2): reach (Eq. 51) and via
+//! The 1-DOF benchmark tasks of Section 5.1 (docs/definition.md §2): reach (Eq. 51) and via
 //! point (Eq. 52), for either representation, with the exact optimum θ*
-//! (SPEC 2.4) and the paper's analytic optimal movements.
+//! (docs/definition.md §2.4) and the paper's analytic optimal movements.
 
 use std::fmt;
 use std::str::FromStr;
@@ -50,9 +50,9 @@ pub enum TaskError {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum PolicyKind {
-    /// Dynamic movement primitive (SPEC 2.1).
+    /// Dynamic movement primitive (docs/definition.md §2.1).
     Dmp,
-    /// Cubic splines with PD tracking (SPEC 2.2).
+    /// Cubic splines with PD tracking (docs/definition.md §2.2).
     Spline,
 }
 
@@ -132,7 +132,7 @@ impl FromStr for TaskKind {
     }
 }
 
-/// Reward constants of a task (SPEC 2.3).
+/// Reward constants of a task (docs/definition.md §2.3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RewardSpec {
     /// Weight c1 of the squared acceleration for k ≤ H/2.
@@ -152,7 +152,7 @@ pub struct RewardSpec {
 }
 
 impl RewardSpec {
-    /// The constants of SPEC 2.3 for a task.
+    /// The constants of docs/definition.md §2.3 for a task.
     pub fn of(task: TaskKind) -> Self {
         let horizon = 200;
         match task {
@@ -177,7 +177,7 @@ impl RewardSpec {
         }
     }
 
-    /// Reward r_k at step k with the state (q_k, q̇_k) before applying u_k (SPEC 2.3).
+    /// Reward r_k at step k with the state (q_k, q̇_k) before applying u_k (docs/definition.md §2.3).
     #[inline]
     pub fn reward(&self, k: usize, q: f64, qd: f64, u: f64) -> f64 {
         let mut r = if k <= self.horizon / 2 {
@@ -272,7 +272,7 @@ impl LinearPolicy for Representation {
     }
 }
 
-/// The exact optimum of a benchmark (SPEC 2.4).
+/// The exact optimum of a benchmark (docs/definition.md §2.4).
 ///
 /// The noise-free return is the exact quadratic
 /// `J(θ) = J(0) + 2bᵀθ − θᵀAθ` with `A = Σ_t c_t β_t β_tᵀ` over the reward's
@@ -290,7 +290,7 @@ pub struct Optimum {
 }
 
 /// The noise-free return as an exact quadratic, `J(θ) = J(0) + 2bᵀθ − θᵀAθ`
-/// (SPEC 2.4): `A = Σ_t c_t β_t β_tᵀ` over the reward's squared terms
+/// (docs/definition.md §2.4): `A = Σ_t c_t β_t β_tᵀ` over the reward's squared terms
 /// `c_t(α_t + β_tᵀθ)²` and `b = −Σ_t c_t α_t β_t`, so that `θ* = A⁻¹b` and the
 /// Hessian of J is `−2A`.
 #[derive(Debug, Clone, PartialEq)]
@@ -316,7 +316,7 @@ pub struct Movement {
     pub qdd: Vec<f64>,
 }
 
-/// A representation on a task, with SPEC defaults.
+/// A representation on a task, with the benchmark defaults of docs/definition.md.
 #[derive(Debug, Clone)]
 pub struct Benchmark {
     policy_kind: PolicyKind,
@@ -327,7 +327,7 @@ pub struct Benchmark {
 }
 
 impl Benchmark {
-    /// The benchmark with SPEC 2 defaults.
+    /// The benchmark with docs/definition.md §2 defaults.
     pub fn new(policy: PolicyKind, task: TaskKind) -> Result<Self, TaskError> {
         let reward = RewardSpec::of(task);
         let steps = reward.horizon + 1;
@@ -389,7 +389,7 @@ impl Benchmark {
         self.reward.horizon + 1
     }
 
-    /// Initial parameters θ0 (SPEC 2.1, 2.2).
+    /// Initial parameters θ0 (docs/definition.md §2.1, 2.2).
     pub fn theta0(&self) -> &[f64] {
         &self.theta0
     }
@@ -441,13 +441,13 @@ impl Benchmark {
         Ok(out.total_reward())
     }
 
-    /// The exact quadratic of the noise-free return (SPEC 2.4):
+    /// The exact quadratic of the noise-free return (docs/definition.md §2.4):
     /// `J(θ) = J(0) + 2bᵀθ − θᵀAθ`.
     ///
     /// The trajectory (q_k, q̇_k, u_k) is affine in θ; its coefficients are read
     /// off noise-free rollouts at θ = 0 and at the unit vectors (exact up to
     /// rounding because the map is affine), and the quadratic of the return is
-    /// assembled from the reward's squared terms (SPEC 2.3).
+    /// assembled from the reward's squared terms (docs/definition.md §2.3).
     pub fn quadratic(&self) -> Result<ReturnQuadratic, TaskError> {
         let k = self.num_params();
         let base = self.movement(&vec![0.0; k])?;
@@ -497,7 +497,7 @@ impl Benchmark {
         Ok(ReturnQuadratic { k, a, b })
     }
 
-    /// The exploration metric `G = Σ_k B_kᵀB_k` (SPEC 1): for white
+    /// The exploration metric `G = Σ_k B_kᵀB_k` (docs/definition.md §1): for white
     /// exploration the Fisher information of the episode (Eq. 29) is `G/σ²`,
     /// whatever θ. Column-major K × K.
     pub fn exploration_metric(&self) -> Vec<f64> {
@@ -514,7 +514,7 @@ impl Benchmark {
         g
     }
 
-    /// The exact optimum by one linear solve (SPEC 2.4).
+    /// The exact optimum by one linear solve (docs/definition.md §2.4).
     pub fn optimum(&self) -> Result<Optimum, TaskError> {
         let q = self.quadratic()?;
         let k = q.k;
@@ -533,7 +533,7 @@ impl Benchmark {
         })
     }
 
-    /// Normalised gap `(J(θ*) − J)/(J(θ*) − J(θ0))` of a noise-free return (SPEC 2.4).
+    /// Normalised gap `(J(θ*) − J)/(J(θ*) − J(θ0))` of a noise-free return (docs/definition.md §2.4).
     pub fn gap(&self, j: f64, opt: &Optimum) -> f64 {
         (opt.j_star - j) / (opt.j_star - opt.j0)
     }

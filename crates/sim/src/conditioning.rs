@@ -10,7 +10,7 @@
 //! `A`, exact natural ascent `θ ← θ + hG⁻¹(b − Aθ)`, a constant-rate step
 //! along `F⁻¹∇J` (Eq. 35), at those of `G⁻¹A`. Both are linear iterations
 //! `e ← (I − hA)e` on the error `e = θ − θ*` (whitened by G for the natural
-//! one), whose normalised gap (SPEC 2.4) after n steps is, in the eigenbasis
+//! one), whose normalised gap (docs/definition.md §2.4) after n steps is, in the eigenbasis
 //! `(λ_i, v_i)` of the (metric-whitened) `A`,
 //!
 //! ```text

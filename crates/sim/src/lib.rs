@@ -1,6 +1,8 @@
 //! Tasks for motorskill: the 1-DOF benchmarks of Section 5.1 (reach, Eq. 51;
-//! via point, Eq. 52) with their exact optimum, the learning loop of Table 1,
-//! and the simulated 7-DOF T-ball arm of Section 5.2.
+//! via point, Eq. 52) with their exact optimum, as tasks of the learning loop
+//! ([`motorskill_estimators::learn`]), the noise-free analyses behind
+//! BENCHMARKS.md §1, and (cargo feature `tball`, on by default) the simulated
+//! 7-DOF T-ball arm of Section 5.2 in rapier.
 //!
 //! # Example
 //! ```
@@ -12,9 +14,16 @@
 //! assert!(bench.gap(opt.j_star, &opt).abs() < 1e-12);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod accuracy;
 pub mod benchmark;
+pub mod benchmark_task;
 pub mod conditioning;
-pub mod learn;
+#[cfg(feature = "tball")]
 pub mod tball;
+#[cfg(feature = "tball")]
 pub mod tball_task;
+pub mod tuned;
+
+pub use benchmark_task::BenchmarkTask;

@@ -1,10 +1,10 @@
-//! The T-ball learning task of Section 5.2 (SPEC 5): seven DMPs (one per
+//! The T-ball learning task of Section 5.2 (docs/definition.md §5): seven DMPs (one per
 //! joint, ten basis functions each, one shared canonical system) drive the
 //! simulated arm of [`crate::tball`]; they are first fitted to a demonstrated
 //! swing by one-shot imitation, then improved by eNAC with a block-diagonal
 //! Fisher matrix (one block per DOF).
 //!
-//! Reward per DOF j (Eq. 53 as SPEC 5 reads it):
+//! Reward per DOF j (Eq. 53 as docs/definition.md §5 reads it):
 //! `R_j = ĉ1·p_x − ĉ2·Σ_k q̈²_{k,j}·dt` with ĉ1 = 1000, ĉ2 = 1, p_x the ballistic
 //! landing distance along x of the ball after the hit, and q̈ the DMP's applied
 //! (desired) joint accelerations at the policy rate dt = 0.01 s. Each DOF's
@@ -23,8 +23,8 @@ use motorskill_primitives::rollout::{MultiRollout, NoiseSharing, rollout_multi};
 use rand_chacha::ChaCha8Rng;
 
 use crate::benchmark::TaskError;
-use crate::learn::{Sample, Task};
 use crate::tball::{Episode, EpisodeOptions, JointTrajectory, NUM_JOINTS, TballSim};
+use motorskill_estimators::learn::{Extras, Sample, Task, TaskError as LoopTaskError};
 
 /// Weight ĉ1 of the distance in Eq. 53.
 pub const C1_DISTANCE: f64 = 1000.0;
@@ -76,7 +76,7 @@ impl TballTask {
         let dt = sim.config().policy_dt;
         let steps = demo.len();
         let duration = demo.duration();
-        // SPEC 2.1's τ = 0.5 spans T = 1 s; scale τ to the demonstration.
+        // docs/definition.md §2.1's τ = 0.5 spans T = 1 s; scale τ to the demonstration.
         let config = DmpConfig::default()
             .tau(0.5 / duration)
             .dt(dt)
@@ -201,7 +201,7 @@ impl Task for TballTask {
         theta: &[f64],
         exploration: &Exploration,
         rng: &mut ChaCha8Rng,
-    ) -> Result<Sample, TaskError> {
+    ) -> Result<Sample, LoopTaskError> {
         let ex = [*exploration; NUM_JOINTS];
         let mut out = MultiRollout::default();
         rollout_multi(
@@ -234,15 +234,12 @@ impl Task for TballTask {
         })
     }
 
-    fn evaluate(&self, theta: &[f64]) -> Result<(f64, u64), TaskError> {
+    fn evaluate(&self, theta: &[f64]) -> Result<(f64, u64), LoopTaskError> {
         let (j, steps, _) = self.evaluate_with_extras(theta)?;
         Ok((j, steps))
     }
 
-    fn evaluate_with_extras(
-        &self,
-        theta: &[f64],
-    ) -> Result<(f64, u64, crate::learn::Extras), TaskError> {
+    fn evaluate_with_extras(&self, theta: &[f64]) -> Result<(f64, u64, Extras), LoopTaskError> {
         let s = self.swing(theta, false)?;
         let extras = vec![
             ("distance", s.episode.distance),

@@ -1,9 +1,9 @@
-//! Behaviour tests of the 1-DOF benchmarks (SPEC 2): the exact optimum θ*
-//! (SPEC 2.4), the rewards (SPEC 2.3, Eqs. 51–52) and the analytic optimal
+//! Behaviour tests of the 1-DOF benchmarks (docs/definition.md §2): the exact optimum θ*
+//! (docs/definition.md §2.4), the rewards (docs/definition.md §2.3, Eqs. 51–52) and the analytic optimal
 //! movements of Figs. 2–3.
 //!
 //! Every reference value is recomputed here from first principles (rewards
-//! written out from SPEC 2.3, the quadratic of J identified from evaluations
+//! written out from docs/definition.md §2.3, the quadratic of J identified from evaluations
 //! of J alone, cubics written out by hand), never pasted from program output.
 
 use motorskill_primitives::rollout::Rollout;
@@ -121,7 +121,7 @@ fn optimum_beats_random_perturbations_and_is_exact_quadratic() {
     }
 }
 
-/// Gap of θ0 is 1 and of θ* is 0 (SPEC 2.4), from freshly computed returns.
+/// Gap of θ0 is 1 and of θ* is 0 (docs/definition.md §2.4), from freshly computed returns.
 #[test]
 fn gap_endpoints() {
     for (p, t) in PAIRS {
@@ -283,7 +283,7 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-13 * (1.0 + a.abs().max(b.abs()))
 }
 
-/// `RewardSpec::reward` against SPEC 2.3 written out.
+/// `RewardSpec::reward` against docs/definition.md §2.3 written out.
 #[test]
 fn rewards_follow_spec() {
     let reach = RewardSpec::of(TaskKind::Reach);

@@ -1,5 +1,5 @@
 //! The noise-free analysis of `conditioning` against exact ascent run on the
-//! benchmarks themselves (gaps from noise-free rollouts, SPEC 2.4).
+//! benchmarks themselves (gaps from noise-free rollouts, docs/definition.md §2.4).
 
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 use motorskill_sim::conditioning::{ExactAscent, conditioning};

@@ -1,3 +1,4 @@
+#![cfg(feature = "tball")]
 //! Behaviour of the T-ball simulation: hit detection, ballistic estimate vs simulated
 //! flight, controller tracking, determinism and error cases.
 
@@ -239,7 +240,7 @@ fn demonstration_starts_and_ends_at_rest_within_limits() {
     assert!((p[0] - tee[0]).abs() < 2e-3 && (p[1] - tee[1]).abs() < 2e-3);
     assert!(p[2] < tee[2] && tee[2] - p[2] < 0.067);
     assert!(axis[2].abs() < 0.02, "bat horizontal at contact: {axis:?}");
-    // Moderate accelerations (SPEC 5 cost comparable to 1000 * a few metres).
+    // Moderate accelerations (docs/definition.md §5 cost comparable to 1000 * a few metres).
     let cost: f64 = demo.acceleration_cost().iter().sum();
     assert!(cost > 10.0 && cost < 2000.0, "acceleration cost {cost}");
 }

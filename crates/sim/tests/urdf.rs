@@ -1,3 +1,4 @@
+#![cfg(feature = "tball")]
 //! Checks robots/arm7.urdf: 7 revolute joints with the expected axes, sane limits,
 //! physically consistent inertias, and a bat.
 

@@ -1,5 +1,5 @@
 //! `motorskill estimate`: one policy-gradient estimate from a rollout batch
-//! file (SPEC 3.1).
+//! file (docs/definition.md §3.1).
 
 use std::path::PathBuf;
 
@@ -16,7 +16,7 @@ pub struct EstimateArgs {
     /// Estimator: fd, reinforce, gpomdp, enac or enac-tv.
     #[arg(long)]
     pub estimator: EstimatorKind,
-    /// Batch file (JSON, SPEC 3.1): `{"rollouts": [...]}`, or
+    /// Batch file (JSON, docs/definition.md §3.1): `{"rollouts": [...]}`, or
     /// `{"perturbations": [...], "returns": [...]}` for fd.
     #[arg(long)]
     pub input: PathBuf,
@@ -62,10 +62,10 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
             .regularization(reg)
             .estimate_fd(&p.perturbations, &p.returns),
         (EstimatorKind::Fd, BatchFile::Rollouts(_), _) => {
-            bail!("estimator fd needs a perturbations file ({{\"perturbations\": ..., \"returns\": ...}}, SPEC 3.1)")
+            bail!("estimator fd needs a perturbations file ({{\"perturbations\": ..., \"returns\": ...}}, docs/definition.md §3.1)")
         }
         (k, BatchFile::Perturbations(_), _) => {
-            bail!("estimator {k} needs a rollouts file ({{\"rollouts\": [...]}}, SPEC 3.1)")
+            bail!("estimator {k} needs a rollouts file ({{\"rollouts\": [...]}}, docs/definition.md §3.1)")
         }
         (EstimatorKind::EnacTv, BatchFile::Rollouts(batch), Some(n)) => {
             EnacTv::new()

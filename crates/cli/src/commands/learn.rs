@@ -5,71 +5,25 @@ use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
+use motorskill_estimators::learn::{LearnResult, Observer, Problem, Task, learn};
+use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
-use motorskill_sim::learn::{BenchmarkTask, LearnResult, Observer, learn};
 
 use crate::log::{LogObserver, RunLog, TrajectoryRecord};
 use crate::observers::{InterruptObserver, ProgressObserver, interrupt_flag};
-use crate::settings::{PartialSettings, RunSettings, StepKind, parse_policy, parse_task};
+use crate::settings::LearnSettings;
 use crate::util::init_threads;
 
-/// Arguments of `motorskill learn`. Every option may also be set in a TOML
-/// file (`--config`); flags win over the file, the file over the tuned
-/// defaults.
+/// Arguments of `motorskill learn`. Every option of [`LearnSettings`] may
+/// also be set in a TOML file (`--config`); flags win over the file, the
+/// file over the tuned defaults.
 #[derive(Debug, Args)]
 pub struct LearnArgs {
-    /// Movement representation: dmp or spline [default: dmp].
-    #[arg(long, value_parser = parse_policy)]
-    pub policy: Option<PolicyKind>,
-    /// Task: reach (Eq. 51) or via (Eq. 52) [default: reach].
-    #[arg(long, value_parser = parse_task)]
-    pub task: Option<TaskKind>,
-    /// Estimator: fd, reinforce, gpomdp, enac, enac-tv [default: enac].
-    #[arg(long)]
-    pub estimator: Option<String>,
-    /// Rollouts per update M [default: 15].
-    #[arg(long, allow_negative_numbers = true)]
-    pub batch: Option<usize>,
-    /// Rollout budget: total learning rollouts [default: 1000].
-    #[arg(long, allow_negative_numbers = true)]
-    pub rollouts: Option<usize>,
-    /// Exploration standard deviation σ on the accelerations [default: tuned by
-    /// compare].
-    #[arg(long, allow_negative_numbers = true)]
-    pub sigma: Option<f64>,
-    /// Exploration correlation ρ ∈ [0, 1) between steps [default: 0, white].
-    #[arg(long, allow_negative_numbers = true)]
-    pub rho: Option<f64>,
-    /// Update rule: fixed (Δθ = α g; for enac/enac-tv θ ← θ + αw) or kl
-    /// (½ΔθᵀFΔθ = ε, Eq. 35; natural estimators only) [default: tuned by
-    /// compare].
-    #[arg(long, value_enum)]
-    pub step: Option<StepKind>,
-    /// Learning rate α (fixed) or KL bound ε (kl) [default: tuned by compare].
-    #[arg(long, allow_negative_numbers = true)]
-    pub step_size: Option<f64>,
-    /// Seed of every random stream [default: 0].
-    #[arg(long, allow_negative_numbers = true)]
-    pub seed: Option<u64>,
-    /// Reuse the same random numbers every update (PEGASUS, Section 5.1).
-    #[arg(long)]
-    pub pegasus: bool,
-    /// fd perturbation size δ [default: 1 for dmp, 0.01 for spline].
-    #[arg(long, allow_negative_numbers = true)]
-    pub fd_delta: Option<f64>,
-    /// Tikhonov λ for the Fisher solve [default: 0, the literal tables].
-    #[arg(long, allow_negative_numbers = true)]
-    pub ridge: Option<f64>,
-    /// enac-tv only: N piecewise-constant time-variant baselines instead of
-    /// one per step (Section 4.3.2) [default: one per step, the literal
-    /// Table 6].
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
-    pub tv_segments: Option<usize>,
-    /// Worker threads, 0 = all cores (results do not depend on it) [default: 0].
-    #[arg(long, allow_negative_numbers = true)]
-    pub threads: Option<usize>,
+    /// The run's settings (flags and TOML keys alike).
+    #[command(flatten)]
+    pub settings: LearnSettings,
     /// TOML file with any of the options above (keys as the flags, with `_`).
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -81,44 +35,42 @@ pub struct LearnArgs {
     pub json: bool,
 }
 
-impl LearnArgs {
-    fn partial(&self) -> PartialSettings {
-        PartialSettings {
-            policy: self.policy,
-            task: self.task,
-            estimator: self.estimator.clone(),
-            batch: self.batch,
-            rollouts: self.rollouts,
-            sigma: self.sigma,
-            rho: self.rho,
-            step: self.step,
-            step_size: self.step_size,
-            seed: self.seed,
-            pegasus: self.pegasus.then_some(true),
-            fd_delta: self.fd_delta,
-            ridge: self.ridge,
-            tv_segments: self.tv_segments,
-            threads: self.threads,
-        }
-    }
-}
-
-/// Resolves flags and config file into settings.
-pub fn resolve_settings(args: &LearnArgs) -> Result<RunSettings> {
+/// Resolves flags and config file into settings (every field set).
+pub fn resolve_settings(args: &LearnArgs) -> Result<LearnSettings> {
     let base = match &args.config {
-        Some(path) => PartialSettings::from_toml_file(path)?,
-        None => PartialSettings::default(),
+        Some(path) => LearnSettings::from_toml_file(path)?,
+        None => LearnSettings::default(),
     };
-    RunSettings::resolve(&base.overlay(&args.partial()))
+    base.overlay(&args.settings).resolve()
 }
 
 /// Runs `motorskill learn`.
 pub fn run(args: &LearnArgs) -> Result<()> {
     let settings = resolve_settings(args)?;
     let config = settings.learn_config()?;
-    let bench = Benchmark::new(settings.policy, settings.task)?;
+    let (policy, task_kind) = (
+        settings.policy.unwrap_or(PolicyKind::Dmp),
+        settings.task.unwrap_or(TaskKind::Reach),
+    );
+    let estimator = settings.estimator_kind()?;
+    let bench = Benchmark::new(policy, task_kind)?;
     let task = BenchmarkTask::new(bench)?;
-    config.validate(&task)?;
+    let mut method = settings.method(Some(task.num_steps()))?;
+    method.check(&Problem {
+        num_params: task.num_params(),
+        num_steps: task.num_steps(),
+        blocks: None,
+    })?;
+    if config.budget == 0 {
+        bail!("invalid option rollouts (budget): must be at least 1 rollout");
+    }
+    if config.budget < method_rollouts(&settings) {
+        bail!(
+            "invalid option rollouts (budget): {} rollouts do not cover one update of {}",
+            config.budget,
+            method_rollouts(&settings)
+        );
+    }
     let resolved = serde_json::to_value(&settings)?;
     let mut log = match &args.log {
         Some(path) => Some(RunLog::create(
@@ -128,13 +80,10 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         )?),
         None => None,
     };
-    init_threads(settings.threads);
+    init_threads(settings.threads.unwrap_or(0));
     let interrupt = interrupt_flag();
-    let label = format!(
-        "{} {} {}",
-        settings.policy, settings.task, settings.estimator
-    );
-    let mut progress = ProgressObserver::new(settings.rollouts as u64, &label);
+    let label = format!("{policy} {task_kind} {estimator}");
+    let mut progress = ProgressObserver::new(config.budget as u64, &label);
     let mut stop = InterruptObserver(Arc::clone(&interrupt));
     let start = Instant::now();
     let (result, log_error) = {
@@ -143,7 +92,7 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         if let Some(o) = log_obs.as_mut() {
             observers.push(o);
         }
-        let r = learn(&task, &config, &mut observers);
+        let r = learn(&task, method.as_mut(), &config, &mut observers);
         (r, log_obs.and_then(|o| o.error))
     };
     progress.finish();
@@ -163,9 +112,9 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         l.finish()?;
     }
     let summary = serde_json::json!({
-        "policy": settings.policy.name(),
-        "task": settings.task.name(),
-        "estimator": settings.estimator,
+        "policy": policy.name(),
+        "task": task_kind.name(),
+        "estimator": estimator.name(),
         "final_gap": result.final_gap,
         "final_return": result.final_return,
         "rollouts": result.rollouts,
@@ -196,4 +145,11 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         std::process::exit(130);
     }
     Ok(())
+}
+
+/// Rollouts per update of resolved settings.
+fn method_rollouts(settings: &LearnSettings) -> usize {
+    settings
+        .batch
+        .unwrap_or(motorskill_sim::tuned::DEFAULT_BATCH)
 }

@@ -1,4 +1,4 @@
-//! `motorskill optimum`: the exact optimum θ* of a benchmark (SPEC 2.4), and
+//! `motorskill optimum`: the exact optimum θ* of a benchmark (docs/definition.md §2.4), and
 //! how hard it is for exact vanilla and natural gradient ascent
 //! ([`motorskill_sim::conditioning`]).
 

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use motorskill_estimators::learn::rollout_rng;
 use motorskill_primitives::exploration::Exploration;
 use motorskill_primitives::rollout::Rollout;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
-use motorskill_sim::learn::rollout_rng;
 
 use crate::output::{check_writable, write_atomic};
 use crate::settings::{parse_policy, parse_task};
@@ -23,7 +23,7 @@ pub struct RolloutArgs {
     #[arg(long, value_parser = parse_task)]
     pub task: TaskKind,
     /// θ as a JSON array (or an object with "theta" or "theta_star", such as
-    /// `optimum --json` prints). Default: the initial θ0 of SPEC 2.
+    /// `optimum --json` prints). Default: the initial θ0 of docs/definition.md §2.
     #[arg(long)]
     pub theta: Option<PathBuf>,
     /// Exploration σ on the accelerations; without it the rollout is noise-free.

@@ -9,13 +9,13 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use motorskill_estimators::{EstimatorKind, Regularization, StepRule};
+use motorskill_estimators::learn::{LearnConfig, Method, PolicyGradient, Problem, Task};
+use motorskill_estimators::{Enac, StepRule};
 use motorskill_primitives::exploration::Exploration;
-use motorskill_sim::learn::LearnConfig;
 use motorskill_sim::tball::{ARM7_URDF, TballConfig, TballSim};
 use motorskill_sim::tball_task::TballTask;
 
-use crate::experiment::tball::{median_curve, run_seed, write_curve};
+use crate::experiment::tball::{SeedReport, median_curve, run_seed, write_curve};
 use crate::log::RunLog;
 use crate::observers::interrupt_flag;
 use crate::output::check_writable;
@@ -110,26 +110,33 @@ pub fn run(args: &TballArgs) -> Result<()> {
     }
     let sim = build_sim(args)?;
     let task = TballTask::new(sim)?;
-    let base = LearnConfig {
-        estimator: EstimatorKind::Enac,
-        rollouts_per_update: args.batch,
-        budget: args.rollouts,
-        exploration,
-        step: match args.step {
-            StepKind::Kl => StepRule::NaturalKl {
-                epsilon: args.step_size,
-            },
-            StepKind::Fixed => StepRule::Fixed {
-                alpha: args.step_size,
-            },
+    let step = match args.step {
+        StepKind::Kl => StepRule::NaturalKl {
+            epsilon: args.step_size,
         },
-        seed: args.seed,
-        pegasus: false,
-        fd_delta: 1.0,
-        regularization: Regularization::None,
-        tv_segments: None,
+        StepKind::Fixed => StepRule::Fixed {
+            alpha: args.step_size,
+        },
     };
-    base.validate(&task)?;
+    let blocks = task.blocks().unwrap_or_else(|| vec![task.num_params()]);
+    // eNAC with a block-diagonal Fisher matrix, one block per DOF, each fitted
+    // to its own return (Section 5.2); the per-DOF returns travel in the batch.
+    let method = PolicyGradient::new(Enac::new().block_diagonal(blocks.clone()), exploration)
+        .rollouts(args.batch)
+        .step(step);
+    method.check(&Problem {
+        num_params: task.num_params(),
+        num_steps: task.num_steps(),
+        blocks: Some(&blocks),
+    })?;
+    if args.rollouts < args.batch {
+        bail!(
+            "invalid option rollouts (budget): {} rollouts do not cover one update of {}",
+            args.rollouts,
+            args.batch
+        );
+    }
+    let base = LearnConfig::default().budget(args.rollouts).seed(args.seed);
     let settings = serde_json::json!({
         "command": "tball",
         "settings": {
@@ -153,10 +160,8 @@ pub fn run(args: &TballArgs) -> Result<()> {
     let mut runs = Vec::new();
     for i in 0..args.seeds {
         let seed = args.seed + i as u64;
-        let config = LearnConfig {
-            seed,
-            ..base.clone()
-        };
+        let config = base.seed(seed);
+        let mut method = method.clone();
         let run_name = if args.seeds == 1 {
             String::new()
         } else {
@@ -164,10 +169,13 @@ pub fn run(args: &TballArgs) -> Result<()> {
         };
         let r = run_seed(
             &task,
+            &mut method,
             &config,
-            args.seed,
-            args.json,
-            &run_name,
+            SeedReport {
+                first_seed: args.seed,
+                quiet: args.json,
+                run_name: &run_name,
+            },
             log.as_mut(),
             &interrupt,
         )?;

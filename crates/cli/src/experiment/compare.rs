@@ -38,7 +38,7 @@
 //! iteration channel and the final movement; runs
 //! `{policy}/{task}/{initial,analytic,optimum}` with the reference movements),
 //! `tuning.rs` (the tuned table in the format
-//! of `crates/cli/src/tuning.rs`), and the figures
+//! of `crates/sim/src/tuned.rs`), and the figures
 //! `fig4_learning_curves`, `fig2_reach_{dmp,spline}` and
 //! `fig3_via_{dmp,spline}` (SVG and PNG), drawn from the log by
 //! [`crate::plot::figures_from_log`], exactly as `motorskill plot` does.
@@ -59,8 +59,9 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+use motorskill_estimators::learn::{Problem, Task};
+use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
-use motorskill_sim::learn::BenchmarkTask;
 use rayon::prelude::*;
 use serde_json::{Value, json};
 
@@ -72,7 +73,7 @@ use crate::constants::DIVERGED_GAP;
 use crate::log::{RunLog, TrajectoryRecord, read_log};
 use crate::output::write_atomic;
 use crate::plot::figures_from_log;
-use crate::settings::{DEFAULT_ROLLOUTS, tuned};
+use crate::settings::{DEFAULT_ROLLOUTS, LearnSettings, tuned};
 
 /// Writes `compare.mcap`: the metadata (`config`) holds the whole
 /// comparison's settings, the tuning and the per-run outcome; run
@@ -215,7 +216,7 @@ pub fn run(opts: &CompareOptions) -> Result<Staged> {
         let task = task_of(&tasks, *c);
         for budget in [opts.rollouts, tune_budget] {
             let s = run_settings(opts, *c, None, 0, budget)?;
-            s.learn_config()?.validate(task).with_context(|| c.name())?;
+            check_run(&s, task).with_context(|| c.name())?;
         }
     }
     let (created, staging) = prepare_out(&opts.out)?;
@@ -435,4 +436,26 @@ fn compare_into(
             elapsed_s: elapsed,
         },
     ))
+}
+
+/// The checks `learn` makes before its first rollout: the method's options
+/// against the task, and the budget against one update.
+fn check_run(settings: &LearnSettings, task: &BenchmarkTask) -> Result<()> {
+    let method = settings.method(Some(task.num_steps()))?;
+    method.check(&Problem {
+        num_params: task.num_params(),
+        num_steps: task.num_steps(),
+        blocks: None,
+    })?;
+    let m = settings
+        .batch
+        .unwrap_or(motorskill_sim::tuned::DEFAULT_BATCH);
+    let budget = settings.learn_config()?.budget;
+    if budget == 0 {
+        bail!("invalid option rollouts (budget): must be at least 1 rollout");
+    }
+    if budget < m {
+        bail!("invalid option rollouts (budget): {budget} rollouts do not cover one update of {m}");
+    }
+    Ok(())
 }

@@ -9,12 +9,13 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use motorskill_estimators::EstimatorKind;
+use motorskill_estimators::learn::{IterationInfo, LearnError, learn};
+use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{PolicyKind, TaskKind};
-use motorskill_sim::learn::{BenchmarkTask, IterationInfo, LearnError, learn};
 
 use crate::constants::DIVERGED_GAP;
 use crate::log::IterationRecord;
-use crate::settings::{PartialSettings, RunSettings, StepKind};
+use crate::settings::{LearnSettings, StepKind};
 
 /// What to compare and how (the options of `motorskill compare`).
 #[derive(Debug, Clone)]
@@ -109,8 +110,8 @@ pub(super) fn run_settings(
     choice: Option<Choice>,
     seed: u64,
     budget: usize,
-) -> Result<RunSettings> {
-    let partial = PartialSettings {
+) -> Result<LearnSettings> {
+    let partial = LearnSettings {
         policy: Some(cfg.policy),
         task: Some(cfg.task),
         estimator: Some(cfg.estimator.name().to_string()),
@@ -123,18 +124,21 @@ pub(super) fn run_settings(
         seed: Some(seed),
         pegasus: Some(opts.pegasus),
         fd_delta: opts.fd_delta,
-        ..PartialSettings::default()
+        ..LearnSettings::default()
     };
-    RunSettings::resolve(&partial).with_context(|| format!("invalid settings for {}", cfg.name()))
+    partial
+        .resolve()
+        .with_context(|| format!("invalid settings for {}", cfg.name()))
 }
 
 /// Runs one learning run, collecting its iteration records.
 pub(super) fn run_one(
     task: &BenchmarkTask,
-    settings: &RunSettings,
+    settings: &LearnSettings,
     progress: &Progress,
 ) -> Result<Outcome> {
     let config = settings.learn_config()?;
+    let mut method = settings.method(Some(motorskill_estimators::learn::Task::num_steps(task)))?;
     let mut records: Vec<IterationRecord> = Vec::new();
     let mut blown_up = false;
     let mut last_rollouts = 0;
@@ -150,13 +154,19 @@ pub(super) fn run_one(
         }
         ControlFlow::Continue(())
     };
-    let result = learn(task, &config, &mut [&mut observer]);
+    let result = learn(task, method.as_mut(), &config, &mut [&mut observer]);
     let diverged = match result {
         Ok(_) => blown_up,
         Err(LearnError::Diverged { .. }) => true,
-        Err(e) => return Err(e).context(format!("{} seed {}", settings.estimator, settings.seed)),
+        Err(e) => {
+            return Err(e).context(format!(
+                "{} seed {}",
+                settings.estimator.as_deref().unwrap_or("enac"),
+                config.seed
+            ));
+        }
     };
-    progress.add(settings.rollouts as u64 - last_rollouts);
+    progress.add(config.budget as u64 - last_rollouts);
     Ok(Outcome {
         rollouts: records.last().map_or(0, |r| r.rollouts),
         records,

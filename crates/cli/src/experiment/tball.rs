@@ -8,7 +8,7 @@ use std::ops::ControlFlow;
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use motorskill_sim::learn::{IterationInfo, LearnConfig, Observer, learn};
+use motorskill_estimators::learn::{IterationInfo, LearnConfig, Method, Observer, learn};
 use motorskill_sim::tball_task::TballTask;
 
 use crate::log::foxglove::write_swing_scene;
@@ -75,20 +75,34 @@ pub struct SeedRun {
     pub interrupted: bool,
 }
 
-/// One learning run (one seed): eNAC from the imitation, best swing logged.
-///
-/// `run_name` is the log's run (`""` for a single seed); the 3-D scene of
-/// the best swing is logged once, for the run of `first_seed`. Unless
-/// `quiet`, every update is echoed on stderr.
+/// How one seed's run reports: to the log, to stderr.
+#[derive(Debug, Clone, Copy)]
+pub struct SeedReport<'a> {
+    /// The first seed of the experiment: its run logs the 3-D scene.
+    pub first_seed: u64,
+    /// No per-update echo on stderr.
+    pub quiet: bool,
+    /// The log's run (`""` for a single seed).
+    pub run_name: &'a str,
+}
+
+/// One learning run (one seed) of `method` from the imitation, best swing
+/// logged: the 3-D scene of the best swing is logged once, for the run of
+/// `report.first_seed`. Unless `report.quiet`, every update is echoed on
+/// stderr.
 pub fn run_seed(
     task: &TballTask,
+    method: &mut dyn Method,
     config: &LearnConfig,
-    first_seed: u64,
-    quiet: bool,
-    run_name: &str,
+    report: SeedReport<'_>,
     mut log: Option<&mut RunLog>,
     interrupt: &Arc<std::sync::atomic::AtomicBool>,
 ) -> Result<SeedRun> {
+    let SeedReport {
+        first_seed,
+        quiet,
+        run_name,
+    } = report;
     let label = format!("tball seed {}", config.seed);
     let mut progress = ProgressObserver::new(config.budget as u64, &label);
     let mut stop = InterruptObserver(Arc::clone(interrupt));
@@ -119,7 +133,7 @@ pub fn run_seed(
         if let Some(o) = log_obs.as_mut() {
             observers.push(o);
         }
-        let r = learn(task, config, &mut observers);
+        let r = learn(task, method, config, &mut observers);
         (r, log_obs.and_then(|o| o.error))
     };
     progress.finish();

@@ -5,8 +5,8 @@
 
 use anyhow::Result;
 use motorskill_estimators::EstimatorKind;
+use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{PolicyKind, TaskKind};
-use motorskill_sim::learn::BenchmarkTask;
 use rayon::prelude::*;
 
 use super::runs::{

@@ -51,13 +51,20 @@
 //!
 //! # Example
 //!
-//! ```ignore
-//! let mut log = RunLog::create(path, &config_json, env!("CARGO_PKG_VERSION"))?;
+//! ```
+//! use motorskill_cli::log::{IterationRecord, RunLog, TrajectoryRecord, read_log};
+//! let dir = tempfile::tempdir()?;
+//! let path = dir.path().join("run.mcap");
+//! let mut log = RunLog::create(&path, &serde_json::json!({ "command": "example" }), "0.1.0")?;
+//! let record = IterationRecord { iteration: 0, rollouts: 0, steps: 201, noise_free_return: -1.5,
+//!     gap: 1.0, gradient_norm: 0.0, step_size: 0.0, theta: vec![0.0; 10], extras: Default::default() };
 //! log.log_iteration(&record)?;
-//! log.log_rollout_returns(record.iteration, &returns)?;
-//! log.log_trajectory(&trajectory)?;
+//! log.log_rollout_returns(record.iteration, &[-1.6, -1.4])?;
+//! log.log_trajectory(&TrajectoryRecord { t: vec![0.0, 0.01], q: vec![0.0; 2], qd: vec![0.0; 2], qdd: vec![0.0; 2] })?;
 //! log.finish()?;
-//! let contents = read_log(path)?;
+//! let contents = read_log(&path)?;
+//! assert_eq!(contents.runs[""].iterations.len(), 1);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
 //! # Layout

@@ -1,11 +1,11 @@
 //! [`LogObserver`]: an observer of the learning loop
-//! ([`motorskill_sim::learn::Observer`]) that writes an [`IterationRecord`]
+//! ([`motorskill_estimators::learn::Observer`]) that writes an [`IterationRecord`]
 //! and the rollout returns of every update to a [`RunLog`].
 
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 
-use motorskill_sim::learn::{IterationInfo, Observer};
+use motorskill_estimators::learn::{IterationInfo, Observer};
 
 use super::error::LogError;
 use super::records::IterationRecord;

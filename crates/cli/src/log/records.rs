@@ -4,8 +4,8 @@
 
 use std::collections::BTreeMap;
 
+use motorskill_estimators::learn::IterationInfo;
 use motorskill_sim::benchmark::Movement;
-use motorskill_sim::learn::IterationInfo;
 use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::{Value, json};
 
@@ -24,7 +24,7 @@ pub struct IterationRecord {
     /// Noise-free return J(θ_m).
     #[serde(deserialize_with = "f64_or_nan")]
     pub noise_free_return: f64,
-    /// Normalised gap (J(θ*) − J(θ_m)) / (J(θ*) − J(θ_0)) (SPEC 2.4); NaN when
+    /// Normalised gap (J(θ*) − J(θ_m)) / (J(θ*) − J(θ_0)) (docs/definition.md §2.4); NaN when
     /// the optimum is unknown (T-ball).
     #[serde(deserialize_with = "f64_or_nan")]
     pub gap: f64,

@@ -7,7 +7,7 @@ use super::{NUM_JOINTS, TballError};
 /// Largest allowed physics step (s): a fast bat needs at least 240 Hz to meet the ball.
 pub const MAX_PHYSICS_DT: f64 = 1.0 / 240.0;
 
-/// The baseball (SPEC 5): a soft T-ball ball.
+/// The baseball (docs/definition.md §5): a soft T-ball ball.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BallParams {
     /// Radius (m). Default 0.037 (regulation baseball, 2.9 in diameter).
@@ -69,7 +69,7 @@ impl Default for ControllerGains {
 pub struct TballConfig {
     /// Physics step (s). Default 0.0025 (400 Hz, 4 substeps per policy step); at most 1/240.
     pub physics_dt: f64,
-    /// Policy step (s) of the desired trajectories. Default 0.01 (SPEC 2/5). Must be an
+    /// Policy step (s) of the desired trajectories. Default 0.01 (docs/definition.md §2, §5). Must be an
     /// integer multiple of `physics_dt`.
     pub policy_dt: f64,
     /// Tracking controller gains.

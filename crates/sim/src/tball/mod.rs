@@ -1,4 +1,4 @@
-//! The simulated T-ball task of paper Section 5.2 (SPEC 5): a 7-DOF anthropomorphic arm
+//! The simulated T-ball task of paper Section 5.2 (docs/definition.md §5): a 7-DOF anthropomorphic arm
 //! (`robots/arm7.urdf`) holding a bat, simulated with rapier, hits a ball off a tee.
 //!
 //! The motor primitives produce desired joint positions, velocities and accelerations at the

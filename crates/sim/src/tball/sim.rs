@@ -92,7 +92,7 @@ pub struct Episode {
     pub recording: Option<Recording>,
 }
 
-/// The simulated T-ball task of paper Section 5.2 (SPEC 5).
+/// The simulated T-ball task of paper Section 5.2 (docs/definition.md §5).
 ///
 /// Built once from a URDF; every episode clones a prebuilt template world, so episodes are
 /// independent, deterministic and can run in parallel (`TballSim` is `Send + Sync`).

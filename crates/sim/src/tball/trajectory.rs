@@ -42,7 +42,7 @@ impl JointTrajectory {
         self.dt * self.len().saturating_sub(1) as f64
     }
 
-    /// Acceleration cost of SPEC 5 per joint: `sum_i qdd_{k,i}^2 * dt` over the samples.
+    /// Acceleration cost of docs/definition.md §5 per joint: `sum_i qdd_{k,i}^2 * dt` over the samples.
     pub fn acceleration_cost(&self) -> [f64; NUM_JOINTS] {
         let mut c = [0.0; NUM_JOINTS];
         for a in &self.qdd {

@@ -16,11 +16,20 @@
 //!
 //! # Example
 //!
-//! ```ignore
+//! ```
+//! use motorskill_cli::log::RunLog;
+//! use motorskill_cli::log::foxglove::{
+//!     FrameTransforms, SceneUpdate, add_frame_transforms_channel, add_scene_update_channel,
+//!     write_frame_transforms, write_scene_update,
+//! };
+//! let dir = tempfile::tempdir()?;
+//! let mut log = RunLog::create(dir.path().join("scene.mcap"), &serde_json::json!({}), "0.1.0")?;
 //! let tf = add_frame_transforms_channel(&mut log, "/tf")?;
 //! let scene = add_scene_update_channel(&mut log, "/scene")?;
-//! write_frame_transforms(&mut log, tf, &FrameTransforms { transforms })?;
-//! write_scene_update(&mut log, scene, &update)?;
+//! write_frame_transforms(&mut log, tf, &FrameTransforms { transforms: vec![] })?;
+//! write_scene_update(&mut log, scene, &SceneUpdate { deletions: vec![], entities: vec![] })?;
+//! log.finish()?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
 //! # Layout
