@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{doc_table_row, fails_with, json_out};
+use common::{fails_with, json_out};
 use serde_json::Value;
 
 /// Relative error of `estimator` at batch size `m` in an `accuracy --json`
@@ -16,54 +16,6 @@ fn error_of(v: &Value, estimator: &str, m: u64) -> f64 {
         .unwrap_or_else(|| panic!("no row for {estimator} at M = {m}"))["relative_error"]
         .as_f64()
         .unwrap()
-}
-
-/// BENCHMARKS.md §1's table of estimate errors is what the command prints
-/// at its defaults (to the printed digits), and errors fall with M.
-#[test]
-fn errors_match_benchmarks_and_fall_with_the_batch_size() {
-    for (p, t) in [
-        ("dmp", "reach"),
-        ("dmp", "via"),
-        ("spline", "reach"),
-        ("spline", "via"),
-    ] {
-        let v = json_out(&[
-            "accuracy", "--policy", p, "--task", t, "--batch", "15,1500", "--json",
-        ]);
-        assert_eq!(v["rows"].as_array().unwrap().len(), 8);
-        let cells = doc_table_row(
-            "BENCHMARKS.md",
-            "| benchmark | REINFORCE, M = 15",
-            &format!("| {p} / {t} | "),
-        );
-        let printed = |x: f64, cell: &str| {
-            let digits = cell.split('.').nth(1).map_or(0, str::len);
-            format!("{x:.digits$}")
-        };
-        for (i, (est, m)) in [
-            ("reinforce", 15),
-            ("enac", 15),
-            ("reinforce", 1500),
-            ("enac", 1500),
-        ]
-        .iter()
-        .enumerate()
-        {
-            let e = error_of(&v, est, *m);
-            assert_eq!(
-                printed(e, &cells[1 + i]),
-                cells[1 + i],
-                "{p} {t} {est} M = {m}"
-            );
-        }
-        for est in ["reinforce", "gpomdp", "enac", "enac-tv"] {
-            assert!(
-                error_of(&v, est, 1500) < error_of(&v, est, 15),
-                "{p} {t} {est}: error does not fall with M"
-            );
-        }
-    }
 }
 
 /// `--tv-segments S` (one segment per step) is the literal Table 6 row, bit

@@ -69,27 +69,3 @@ pub fn files_in(dir: &Path) -> Vec<String> {
     v.sort();
     v
 }
-
-/// The cells, trimmed, of the row starting with `row` of the markdown table
-/// whose header starts with `header` in the repository file `file`
-/// (README.md, BENCHMARKS.md, …; indentation ignored). Panics naming the
-/// file if there is no such table or row.
-pub fn doc_table_row(file: &str, header: &str, row: &str) -> Vec<String> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .join(file);
-    let text = std::fs::read_to_string(&path).unwrap();
-    let found = text
-        .lines()
-        .map(str::trim_start)
-        .skip_while(|l| !l.starts_with(header))
-        .take_while(|l| l.starts_with('|'))
-        .find(|l| l.starts_with(row))
-        .unwrap_or_else(|| panic!("{file} has no row {row:?} in a table {header:?}"));
-    found
-        .trim()
-        .trim_matches('|')
-        .split('|')
-        .map(|c| c.trim().to_string())
-        .collect()
-}

@@ -1,0 +1,1 @@
+//! End-to-end checks of motorskill that span crates; the checks are its integration tests.
