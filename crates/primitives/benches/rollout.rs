@@ -1,9 +1,9 @@
-//! One 1-DOF rollout of the benchmark of SPEC 2 (H = 200, i.e. 201 steps,
+//! One 1-DOF rollout of the benchmark of docs/definition.md §2 (H = 200, i.e. 201 steps,
 //! dt = 0.01 s, K = 10 parameters), as the learning loop of Table 1 runs it:
 //!
 //! * `dmp/explore` and `spline/explore`: white exploration σ = 1 on the
-//!   acceleration (Eq. 10), exact scores ψ_k recorded (SPEC 1), the reach
-//!   reward of Eq. 51 (SPEC 2.3) computed per step in the closure;
+//!   acceleration (Eq. 10), exact scores ψ_k recorded (docs/definition.md §1), the reach
+//!   reward of Eq. 51 (docs/definition.md §2.3) computed per step in the closure;
 //! * `dmp/noise_free` and `spline/noise_free`: the same without exploration
 //!   (what evaluating J(θ) costs).
 //!
@@ -32,10 +32,10 @@ use motorskill_primitives::spline::SplineConfig;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-/// Horizon H of SPEC 2 (steps 0..=H).
+/// Horizon H of docs/definition.md §2 (steps 0..=H).
 const H: usize = 200;
 
-/// Reach reward of Eq. 51 (SPEC 2.3): c1 = 1/100, c2 = 1000, g = 1.
+/// Reach reward of Eq. 51 (docs/definition.md §2.3): c1 = 1/100, c2 = 1000, g = 1.
 #[inline]
 fn reach_reward(k: usize, q: f64, qd: f64, u: f64) -> f64 {
     if k <= H / 2 {

@@ -1,5 +1,5 @@
 //! Dynamic movement primitives (Ijspeert et al. 2002, 2003; the paper's
-//! Appendix, Eqs. A.1–A.7) in the discrete form of SPEC 2.1.
+//! Appendix, Eqs. A.1–A.7) in the discrete form of docs/definition.md §2.1.
 //!
 //! Per step, with applied acceleration `u_k` and explicit Euler (all right-hand
 //! sides use the old values):
@@ -24,7 +24,7 @@
 //! precomputed once ([`CanonicalSystem`]).
 //!
 //! # Scaling
-//! * **Spatial**: with [`ForcingScale::Amplitude`] (the SPEC form) the canonical
+//! * **Spatial**: with [`ForcingScale::Amplitude`] (the benchmark form) the canonical
 //!   velocity `v` is proportional to `g − x0`, so for the same θ the whole movement
 //!   scales with the goal: `y_{g'}(t) − y0 = (g' − y0)/(g − y0)·(y_g(t) − y0)`.
 //! * **Temporal**: the discrete trajectory depends on `dt·τ` only (positions), so
@@ -42,7 +42,7 @@ use crate::policy::LinearPolicy;
 /// How the forcing term is scaled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ForcingScale {
-    /// The SPEC form: the canonical system runs from `x0 = start` to the goal, so
+    /// The benchmark form: the canonical system runs from `x0 = start` to the goal, so
     /// `v` and with it the forcing term scale with the amplitude `g − start`.
     #[default]
     Amplitude,
@@ -51,32 +51,32 @@ pub enum ForcingScale {
     Unit,
 }
 
-/// Hyperparameters of a 1-DOF DMP. [`Default`] is SPEC 2.1 exactly.
+/// Hyperparameters of a 1-DOF DMP. [`Default`] is docs/definition.md §2.1 exactly.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DmpConfig {
-    /// α_z of the transformed system (A.3). SPEC: 25.
+    /// α_z of the transformed system (A.3). Benchmark: 25.
     pub alpha_z: f64,
-    /// β_z of the transformed system (A.3). SPEC: 6.25.
+    /// β_z of the transformed system (A.3). Benchmark: 6.25.
     pub beta_z: f64,
-    /// α_v of the canonical system (A.1). SPEC: 25.
+    /// α_v of the canonical system (A.1). Benchmark: 25.
     pub alpha_v: f64,
-    /// β_v of the canonical system (A.1). SPEC: 6.25.
+    /// β_v of the canonical system (A.1). Benchmark: 6.25.
     pub beta_v: f64,
-    /// α_s of the goal system (A.5). SPEC: 8.
+    /// α_s of the goal system (A.5). Benchmark: 8.
     pub alpha_s: f64,
-    /// Time constant τ. SPEC: 0.5.
+    /// Time constant τ. Benchmark: 0.5.
     pub tau: f64,
-    /// Number of basis functions N (= K). SPEC: 10.
+    /// Number of basis functions N (= K). Benchmark: 10.
     pub num_basis: usize,
-    /// Time step in seconds. SPEC: 0.01.
+    /// Time step in seconds. Benchmark: 0.01.
     pub dt: f64,
-    /// Number of steps H + 1 for which the primitive is tabulated. SPEC: 201.
+    /// Number of steps H + 1 for which the primitive is tabulated. Benchmark: 201.
     pub num_steps: usize,
-    /// Steps of the movement phase over which the centres are spread (H/2). SPEC: 100.
+    /// Steps of the movement phase over which the centres are spread (H/2). Benchmark: 100.
     pub movement_steps: usize,
-    /// Start position y0 (and x0). SPEC: 0.
+    /// Start position y0 (and x0). Benchmark: 0.
     pub start: f64,
-    /// Goal g. SPEC: 1.
+    /// Goal g. Benchmark: 1.
     pub goal: f64,
     /// Scaling of the forcing term.
     pub forcing: ForcingScale,
@@ -201,7 +201,7 @@ impl DmpConfig {
 }
 
 /// The canonical system (A.1–A.2) with unit amplitude (x0 = 0, g = 1), its
-/// basis functions (A.7), and their centres and widths (SPEC 2.1), tabulated
+/// basis functions (A.7), and their centres and widths (docs/definition.md §2.1), tabulated
 /// for every step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CanonicalSystem {
@@ -237,7 +237,7 @@ impl CanonicalSystem {
             x += dt * tau * v;
             v = v_new;
         }
-        // Centres evenly spaced in time over the movement phase (SPEC 2.1).
+        // Centres evenly spaced in time over the movement phase (docs/definition.md §2.1).
         let half = config.movement_steps;
         let centres: Vec<f64> = (0..n)
             .map(|i| {

@@ -9,7 +9,7 @@ pub enum PrimitiveError {
     /// A parameter is outside its valid range (not finite, or not positive where it must be).
     #[error("invalid {name}: {value} ({reason})")]
     InvalidParameter {
-        /// Name of the parameter, as in SPEC.md.
+        /// Name of the parameter, as in docs/definition.md.
         name: &'static str,
         /// The offending value.
         value: f64,

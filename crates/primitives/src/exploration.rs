@@ -1,5 +1,5 @@
 //! Gaussian exploration on the accelerations (Eq. 10) and its exact scores
-//! (SPEC section 1).
+//! (docs/definition.md §1).
 //!
 //! White noise: `ε_k ~ N(0, σ²)`, score `ψ_k = B_kᵀ e_k / σ²` with
 //! `e_k = u_k − μ_k`.
@@ -83,7 +83,7 @@ impl Exploration {
         eps
     }
 
-    /// Writes the exact score ψ_k (SPEC 1) into `out`.
+    /// Writes the exact score ψ_k (docs/definition.md §1) into `out`.
     ///
     /// `e` and `b` are this step's residual `u_k − μ_k` and row `B_k`;
     /// `prev` holds `(e_{k−1}, B_{k−1})` for k > 0 and is `None` at k = 0.

@@ -2,7 +2,7 @@
 //! Section 1.2 and Appendix).
 //!
 //! Two representations of a 1-DOF movement plan are provided, both *linear-Gaussian
-//! in θ* as `../shared/SPEC.md` section 1 requires: at every visited state the
+//! in θ* as `docs/definition.md` §1 requires: at every visited state the
 //! mean desired acceleration is `μ_k = a_k + B_k θ`, and Gaussian exploration on
 //! the acceleration (Eq. 10) yields the exact per-step score `ψ_k`.
 //!
@@ -30,6 +30,8 @@
 //! // θ = 0: the DMP approaches its goal g = 1 (within 0.3 % after 2 s).
 //! assert!((out.q.last().unwrap() - 1.0).abs() < 3e-3);
 //! ```
+
+#![warn(missing_docs)]
 
 pub mod dmp;
 pub mod error;

@@ -1,7 +1,7 @@
-//! The linear-Gaussian policy interface (SPEC section 1).
+//! The linear-Gaussian policy interface (docs/definition.md §1).
 
 /// A 1-DOF motor primitive whose mean desired acceleration is affine in θ:
-/// `μ_k = a_k(state) + B_k θ` (SPEC 1), together with the plant it drives.
+/// `μ_k = a_k(state) + B_k θ` (docs/definition.md §1), together with the plant it drives.
 ///
 /// For both representations of the paper, `B_k = ∂μ_k/∂θ` does not depend on
 /// the visited state: the DMP's canonical system (Eqs. A.1–A.2) is autonomous and
@@ -14,7 +14,7 @@ pub trait LinearPolicy {
 
     /// Number of parameters K (length of θ).
     fn num_params(&self) -> usize;
-    /// Number of steps for which the policy is defined (H + 1 in SPEC 2).
+    /// Number of steps for which the policy is defined (H + 1 in docs/definition.md §2).
     fn num_steps(&self) -> usize;
     /// Time step in seconds.
     fn dt(&self) -> f64;
@@ -24,12 +24,12 @@ pub trait LinearPolicy {
     fn offset(&self, k: usize, state: &Self::State) -> f64;
     /// Row `B_k = ∂μ_k/∂θ` (length K) at step `k`.
     fn jacobian(&self, k: usize) -> &[f64];
-    /// Applies acceleration `u` for one step (explicit Euler, SPEC 2).
+    /// Applies acceleration `u` for one step (explicit Euler, docs/definition.md §2).
     fn advance(&self, state: &mut Self::State, u: f64);
     /// Position and velocity `(q, q̇)` of a state.
     fn kinematics(&self, state: &Self::State) -> (f64, f64);
 
-    /// Mean acceleration `μ_k = a_k + B_k θ` (SPEC 1).
+    /// Mean acceleration `μ_k = a_k + B_k θ` (docs/definition.md §1).
     #[inline]
     fn mean(&self, k: usize, state: &Self::State, theta: &[f64]) -> f64 {
         self.offset(k, state) + dot(self.jacobian(k), theta)

@@ -39,7 +39,7 @@ impl Rollout {
         self.q.is_empty()
     }
 
-    /// Undiscounted return Σ_k r_k (a_k = 1, SPEC 2.3).
+    /// Undiscounted return Σ_k r_k (a_k = 1, docs/definition.md §2.3).
     pub fn total_reward(&self) -> f64 {
         self.rewards.iter().sum()
     }
@@ -83,10 +83,10 @@ pub fn check_theta<P: LinearPolicy + ?Sized>(
 /// Runs `policy` with parameters `theta` for `steps` steps (`steps ≤ num_steps`).
 ///
 /// With `noise = Some((exploration, rng))` the applied acceleration is
-/// `u_k = μ_k + ε_k` (Eq. 10) and the exact scores ψ_k are recorded (SPEC 1);
+/// `u_k = μ_k + ε_k` (Eq. 10) and the exact scores ψ_k are recorded (docs/definition.md §1);
 /// with `None` the noise-free movement is run and no scores are written.
 /// `reward(k, q_k, q̇_k, u_k)` is called with the state before the action
-/// (SPEC 2.3).
+/// (docs/definition.md §2.3).
 pub fn rollout<P, R, F>(
     policy: &P,
     theta: &[f64],
@@ -194,7 +194,7 @@ pub enum NoiseSharing {
 /// `theta` is the concatenation of the DOFs' parameters. With noise, every DOF
 /// uses its own [`Exploration`] (`explorations[j]`); with [`NoiseSharing::Shared`]
 /// the standard normal draw η_k is common to all DOFs. Each DOF's scores are the
-/// exact scores of its own marginal policy (SPEC 1), as the paper's per-DOF
+/// exact scores of its own marginal policy (docs/definition.md §1), as the paper's per-DOF
 /// (block-diagonal) treatment requires.
 pub fn rollout_multi<P, R>(
     policies: &[P],

@@ -1,5 +1,5 @@
 //! Cubic-spline trajectories tracked by a PD controller (Eq. 8 and Section 5.1;
-//! SPEC 2.2).
+//! docs/definition.md §2.2).
 //!
 //! The desired trajectory on `[0, T]` consists of `S` cubic Hermite segments of
 //! equal length; node `j` sits at `t_j = jT/S`. Node 0 is `(start, v_start)` and
@@ -9,7 +9,7 @@
 //! position and velocity at their node (the boundary conditions below Eq. 8),
 //! which makes the trajectory C¹. For `t ≥ T` the desired state is `(g, 0, 0)`.
 //!
-//! A PD tracking controller realises it (SPEC 2.2):
+//! A PD tracking controller realises it (docs/definition.md §2.2):
 //! `μ_k = q̈_d(t_k) + K_p(q_d(t_k) − q_k) + K_d(q̇_d(t_k) − q̇_k)`, and the plant is
 //! the double integrator `q ← q + dt·q̇; q̇ ← q̇ + dt·u_k`. Since `q_d, q̇_d, q̈_d` are
 //! linear in θ, so is μ: `B_k = ∂q̈_d/∂θ + K_p ∂q_d/∂θ + K_d ∂q̇_d/∂θ`.
@@ -17,26 +17,26 @@
 use crate::error::{PrimitiveError, finite, positive};
 use crate::policy::LinearPolicy;
 
-/// Hyperparameters of the spline policy. [`Default`] is SPEC 2.2.
+/// Hyperparameters of the spline policy. [`Default`] is docs/definition.md §2.2.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SplineConfig {
-    /// Number of segments S. SPEC: 6.
+    /// Number of segments S. Benchmark: 6.
     pub segments: usize,
-    /// Movement duration T in seconds. SPEC: 1.0.
+    /// Movement duration T in seconds. Benchmark: 1.0.
     pub duration: f64,
-    /// Start position. SPEC: 0.
+    /// Start position. Benchmark: 0.
     pub start: f64,
-    /// Start velocity. SPEC: 0.
+    /// Start velocity. Benchmark: 0.
     pub start_velocity: f64,
-    /// Goal position (reached at rest). SPEC: 1.
+    /// Goal position (reached at rest). Benchmark: 1.
     pub goal: f64,
-    /// Proportional gain K_p. SPEC: 400.
+    /// Proportional gain K_p. Benchmark: 400.
     pub kp: f64,
-    /// Derivative gain K_d. SPEC: 40.
+    /// Derivative gain K_d. Benchmark: 40.
     pub kd: f64,
-    /// Time step. SPEC: 0.01.
+    /// Time step. Benchmark: 0.01.
     pub dt: f64,
-    /// Number of steps H + 1. SPEC: 201.
+    /// Number of steps H + 1. Benchmark: 201.
     pub num_steps: usize,
 }
 
@@ -110,7 +110,7 @@ impl SplineConfig {
         2 * (self.segments - 1)
     }
 
-    /// The straight-line initial parameters of SPEC 2.2: `q_j = start + (g − start)·j/S`,
+    /// The straight-line initial parameters of docs/definition.md §2.2: `q_j = start + (g − start)·j/S`,
     /// `q̇_j = (g − start)/T`.
     pub fn straight_line(&self) -> Vec<f64> {
         let s = self.segments as f64;

@@ -156,7 +156,7 @@ fn zero_weight_dmp_converges_to_goal() {
         assert!(qd.abs() < 1e-9 * goal.abs(), "goal {goal}: qd = {qd}");
         // Monotone approach (critically damped, no overshoot).
         assert!(out.q.windows(2).all(|w| (w[1] - w[0]) * goal >= -1e-15));
-        // The SPEC's B_0 vanishes because v = 0 at k = 0.
+        // The benchmark's B_0 vanishes because v = 0 at k = 0.
         assert!(dmp.jacobian(0).iter().all(|&b| b == 0.0));
     }
 }
@@ -226,7 +226,7 @@ fn spline_boundary_conditions_and_c1_continuity() {
         assert!((at[1] - theta[2 * (j - 1) + 1]).abs() < 1e-12);
     }
     // The straight-line start is straight between the inner nodes (the end
-    // nodes are at rest, SPEC 2.2).
+    // nodes are at rest, docs/definition.md §2.2).
     let line = cfg.straight_line();
     for t in [0.2, 0.33, 0.5, 0.8] {
         let d = sp.desired(t, &line);
