@@ -41,6 +41,7 @@
 mod batch;
 pub mod batch_file;
 mod enac;
+mod enac_tv;
 mod error;
 mod estimate;
 mod fd;
@@ -54,7 +55,8 @@ use std::fmt;
 use std::str::FromStr;
 
 pub use batch::RolloutBatch;
-pub use enac::{DEFAULT_MAX_CONDITION, Enac, EnacTv, SolveOptions};
+pub use enac::{DEFAULT_MAX_CONDITION, Enac, SolveOptions};
+pub use enac_tv::EnacTv;
 pub use error::EstimatorError;
 pub use estimate::{Estimate, Fisher};
 pub use fd::{FdReference, FiniteDifference, kiefer_wolfowitz, spsa};

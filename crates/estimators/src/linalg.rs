@@ -239,6 +239,11 @@ fn identity(n: usize) -> Vec<f64> {
     a
 }
 
+/// Euclidean norm ‖v‖₂.
+pub(crate) fn norm2(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
 /// ‖A‖₁ = max column absolute sum.
 pub(crate) fn norm1(a: &[f64], n: usize) -> f64 {
     a.chunks_exact(n.max(1))

@@ -133,7 +133,7 @@ impl Method for FdMethod {
         let delta = StepRule::Fixed { alpha: self.alpha }.step(&estimate)?;
         Ok(Update {
             delta,
-            gradient_norm: super::norm(&estimate.gradient),
+            gradient_norm: crate::linalg::norm2(&estimate.gradient),
         })
     }
 }

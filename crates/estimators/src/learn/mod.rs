@@ -70,6 +70,7 @@ pub use method::{Batch, InvalidOption, Method, Problem, Request, Update};
 pub use policy_gradient::PolicyGradient;
 pub use task::{Extras, Sample, Task, TaskError};
 
+use crate::linalg::norm2;
 use crate::{Convergence, EstimatorError, RolloutBatch};
 
 /// Errors of a learning run.
@@ -395,7 +396,7 @@ pub fn learn(
             noise_free_return: j,
             gap,
             gradient_norm: update.gradient_norm,
-            step_size: norm(&update.delta),
+            step_size: norm2(&update.delta),
             theta: &theta,
             rollout_returns: returns,
             extras: &extras,
@@ -518,9 +519,4 @@ fn run_request(
             Ok((Gathered::Evaluated { offsets, returns }, cost))
         }
     }
-}
-
-/// Euclidean norm.
-pub(crate) fn norm(v: &[f64]) -> f64 {
-    v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }

@@ -114,7 +114,7 @@ impl<E: GradientEstimator + Send> Method for PolicyGradient<E> {
         let delta = self.step.step(&estimate)?;
         Ok(Update {
             delta,
-            gradient_norm: super::norm(&estimate.gradient),
+            gradient_norm: crate::linalg::norm2(&estimate.gradient),
         })
     }
 }
