@@ -56,6 +56,24 @@ pub(crate) fn check_options(
     Ok(())
 }
 
+/// The fewest rollouts an eNAC solve needs: without regularisation one more
+/// than the largest Fisher block (the regression of Eq. 45 has K + 1
+/// unknowns per block), else one.
+pub(crate) fn natural_min_rollouts(
+    solve: &SolveOptions,
+    blocks: Option<&[usize]>,
+    num_params: usize,
+) -> usize {
+    if solve.regularization.is_none() {
+        blocks
+            .and_then(|b| b.iter().copied().max())
+            .unwrap_or(num_params)
+            + 1
+    } else {
+        1
+    }
+}
+
 pub(crate) fn resolve_blocks(
     blocks: &Option<Vec<usize>>,
     k: usize,
@@ -377,15 +395,7 @@ impl GradientEstimator for Enac {
     }
 
     fn min_rollouts(&self, num_params: usize) -> usize {
-        if self.solve.regularization.is_none() {
-            let largest = match &self.blocks {
-                Some(b) => b.iter().copied().max().unwrap_or(num_params),
-                None => num_params,
-            };
-            largest + 1
-        } else {
-            1
-        }
+        natural_min_rollouts(&self.solve, self.blocks.as_deref(), num_params)
     }
 
     fn check_options(&self, _num_steps: usize) -> Result<(), EstimatorError> {

@@ -4,7 +4,10 @@
 //! docs/definition.md §3 fixes, F, g, Φ and r̄ are **sums** over the M
 //! rollouts.
 
-use crate::enac::{SolveOptions, check_options, check_rollouts, resolve_blocks, tikhonov_shift};
+use crate::enac::{
+    SolveOptions, check_options, check_rollouts, natural_min_rollouts, resolve_blocks,
+    tikhonov_shift,
+};
 use crate::linalg::{
     Cond1, Lu, axpy, check_finite_matrix, condition_general, dot, norm1, pinv_solve_general,
 };
@@ -287,15 +290,7 @@ impl GradientEstimator for EnacTv {
     }
 
     fn min_rollouts(&self, num_params: usize) -> usize {
-        if self.solve.regularization.is_none() {
-            let largest = match &self.blocks {
-                Some(b) => b.iter().copied().max().unwrap_or(num_params),
-                None => num_params,
-            };
-            largest + 1
-        } else {
-            1
-        }
+        natural_min_rollouts(&self.solve, self.blocks.as_deref(), num_params)
     }
 
     fn check_options(&self, num_steps: usize) -> Result<(), EstimatorError> {
