@@ -238,7 +238,7 @@ pub struct EnacTv {
 }
 
 impl EnacTv {
-    /// No regularisation, condition limit [`DEFAULT_MAX_CONDITION`], full
+    /// No regularisation, condition limit [`DEFAULT_MAX_CONDITION`](crate::DEFAULT_MAX_CONDITION), full
     /// Fisher matrix.
     #[must_use]
     pub fn new() -> Self {
