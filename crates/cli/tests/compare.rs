@@ -1,5 +1,6 @@
 //! `motorskill compare` end to end on a small comparison.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 mod common;
@@ -123,6 +124,63 @@ fn small_compare_writes_every_output() {
     }
     // No staging directory or temporary file is left.
     assert!(!names.iter().any(|n| n.starts_with('.')));
+
+    check_log(&out_dir.join("compare.mcap"), &rows);
+}
+
+/// The compare log: in log-time order (learning records, then every
+/// movement on the movement clock), with one median channel per
+/// configuration whose last point is the table's median final gap; the
+/// reader still sees the per-run records only.
+fn check_log(path: &Path, rows: &[Vec<&str>]) {
+    let bytes = std::fs::read(path).unwrap();
+    let mut times: Vec<(String, u64)> = Vec::new();
+    let mut last_median: BTreeMap<String, serde_json::Value> = BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let topic = m.channel.topic.clone();
+        if topic.starts_with("/median/") {
+            assert_eq!(
+                m.channel.schema.as_ref().unwrap().name,
+                "motorskill.MedianRecord"
+            );
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            assert_eq!(m.log_time, v["iteration"].as_u64().unwrap() * 1_000_000_000);
+            last_median.insert(topic.clone(), v);
+        }
+        times.push((topic, m.log_time));
+    }
+    let backward = times.windows(2).filter(|w| w[1].1 < w[0].1).count();
+    assert_eq!(backward, 0, "messages written in log-time order");
+    let learning_end = times
+        .iter()
+        .filter(|(t, _)| t.ends_with("/learning/iteration") || t.starts_with("/median/"))
+        .map(|m| m.1)
+        .max()
+        .unwrap();
+    let movement_start = times
+        .iter()
+        .filter(|(t, _)| t.ends_with("/trajectory"))
+        .map(|m| m.1)
+        .min()
+        .unwrap();
+    assert_eq!(movement_start, learning_end + 2_000_000_000);
+    assert_eq!(last_median.len(), rows.len());
+    for r in rows {
+        let v = &last_median[&format!("/median/{}/{}/{}", r[0], r[1], r[2])];
+        assert_eq!(v["seeds"], 2);
+        let table: f64 = r[8].parse().unwrap();
+        match v["gap"].as_f64() {
+            Some(gap) => assert_eq!(gap, table, "{r:?}"),
+            None => assert!(table.is_infinite(), "{r:?}"),
+        }
+        if let (Some(gap), Some(lg)) = (v["gap"].as_f64(), v["log10_gap"].as_f64()) {
+            assert!((gap.log10() - lg).abs() < 1e-12);
+        }
+    }
+    let contents = motorskill_cli::log::read_log(path).unwrap();
+    assert!(contents.runs.keys().all(|r| !r.starts_with("median")));
+    assert_eq!(contents.runs.len(), 3 + 2 * rows.len());
 }
 
 #[test]

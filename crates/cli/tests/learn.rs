@@ -129,6 +129,18 @@ fn inspect(path: &Path) -> (Channels, BTreeMap<String, String>) {
     (channels, meta)
 }
 
+/// Every message of an MCAP file in file order: (topic, log time).
+fn message_times(path: &Path) -> Vec<(String, u64)> {
+    let bytes = std::fs::read(path).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            (m.channel.topic.clone(), m.log_time)
+        })
+        .collect()
+}
+
 #[test]
 fn learn_log_reads_back() {
     let dir = tempfile::tempdir().unwrap();
@@ -161,6 +173,26 @@ fn learn_log_reads_back() {
         channels["/trajectory"].3, 201,
         "the final movement, one message per step"
     );
+    // Two clocks: iteration m at m s, the movement from 2 s after the last
+    // iteration; the file is in log-time order.
+    let times = message_times(&log);
+    let backward = times.windows(2).filter(|w| w[1].1 < w[0].1).count();
+    assert_eq!(backward, 0, "messages written in log-time order");
+    let of = |topic: &str| -> Vec<u64> {
+        times
+            .iter()
+            .filter(|(t, _)| t == topic)
+            .map(|m| m.1)
+            .collect()
+    };
+    let s = 1_000_000_000;
+    let expected: Vec<u64> = (0..=iterations).map(|m| m * s).collect();
+    assert_eq!(of("/learning/iteration"), expected);
+    assert_eq!(of("/learning/rollout"), expected);
+    let trajectory = of("/trajectory");
+    assert_eq!(trajectory[0], (iterations + 2) * s, "movement clock start");
+    let end = (iterations + 4) * s;
+    assert!(trajectory[200].abs_diff(end) < 1000, "t = 2 s at {end} ns");
     let config: serde_json::Value = serde_json::from_str(&meta["config"]).unwrap();
     assert_eq!(config["settings"]["rollouts"], 150);
     assert_eq!(config["settings"]["estimator"], "enac");
@@ -216,6 +248,42 @@ fn interrupted_learn_keeps_a_finished_log() {
         vec!["long.mcap".to_string()],
         "no temporary file left"
     );
+}
+
+/// `--log` onto a full disk (a 4 KiB tmpfs, mounted only where the tests
+/// may mount one, i.e. as root; skipped elsewhere): one line naming the
+/// cause, exit code 2, nothing on stdout, no file left on the disk.
+#[cfg(target_os = "linux")]
+#[test]
+fn learn_log_on_a_full_disk_fails_cleanly() {
+    use std::process::Command as Std;
+    /// Unmounts on drop, also when an assertion fails.
+    struct Mount<'a>(&'a Path);
+    impl Drop for Mount<'_> {
+        fn drop(&mut self) {
+            let _ = Std::new("umount").arg(self.0).status();
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let full = dir.path().join("full");
+    std::fs::create_dir(&full).unwrap();
+    let mounted = Std::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=4k", "tmpfs"])
+        .arg(&full)
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!("skipped: cannot mount a tmpfs here (needs root)");
+        return;
+    }
+    let _mount = Mount(&full);
+    let log = full.join("x.mcap");
+    fails_with(
+        &["learn", "--rollouts", "150", "--log", log.to_str().unwrap()],
+        "No space left on device",
+    );
+    assert_eq!(files_in(&full), Vec::<String>::new(), "no stray file");
 }
 
 #[test]
@@ -341,6 +409,10 @@ fn bad_input_is_one_line_exit_2_and_writes_nothing() {
         (
             plain(&["learn", "--log", &format!("{nowhere}/x.mcap")]),
             "cannot create log",
+        ),
+        (
+            plain(&["learn", "--log", d.to_str().unwrap()]),
+            "is a directory",
         ),
         (plain(&["learn", "--rollouts=-3"]), "invalid value"),
         (plain(&["learn", "--tv-segments", "5"]), "only enac-tv"),

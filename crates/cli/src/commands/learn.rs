@@ -72,6 +72,8 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         );
     }
     let resolved = serde_json::to_value(&settings)?;
+    // Before the log, which records the pool's size.
+    init_threads(settings.threads.unwrap_or(0));
     let mut log = match &args.log {
         Some(path) => Some(RunLog::create(
             path,
@@ -80,7 +82,6 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         )?),
         None => None,
     };
-    init_threads(settings.threads.unwrap_or(0));
     let interrupt = interrupt_flag();
     let label = format!("{policy} {task_kind} {estimator}");
     let mut progress = ProgressObserver::new(config.budget as u64, &label);
@@ -101,16 +102,6 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         return Err(e).context("writing the MCAP log failed");
     }
     let result: LearnResult = result?;
-    if let Some(mut l) = log {
-        let m = task.benchmark().movement(&result.theta)?;
-        l.log_trajectory(&TrajectoryRecord {
-            t: m.t,
-            q: m.q,
-            qd: m.qd,
-            qdd: m.qdd,
-        })?;
-        l.finish()?;
-    }
     let summary = serde_json::json!({
         "policy": policy.name(),
         "task": task_kind.name(),
@@ -124,6 +115,17 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         "elapsed_s": elapsed,
         "theta": result.theta,
     });
+    if let Some(mut l) = log {
+        let m = task.benchmark().movement(&result.theta)?;
+        l.log_trajectory(&TrajectoryRecord {
+            t: m.t,
+            q: m.q,
+            qd: m.qd,
+            qdd: m.qdd,
+        })?;
+        l.set_results(&summary);
+        l.finish()?;
+    }
     if args.json {
         println!("{summary}");
     } else {

@@ -15,7 +15,9 @@ use motorskill_primitives::exploration::Exploration;
 use motorskill_sim::tball::{ARM7_URDF, TballConfig, TballSim};
 use motorskill_sim::tball_task::TballTask;
 
-use crate::experiment::tball::{SeedReport, median_curve, run_seed, write_curve};
+use crate::experiment::tball::{
+    SeedReport, median_curve, run_seed, write_curve, write_swing_scenes,
+};
 use crate::log::RunLog;
 use crate::observers::interrupt_flag;
 use crate::output::check_writable;
@@ -149,11 +151,12 @@ pub fn run(args: &TballArgs) -> Result<()> {
             "policy_dt": task.sim().config().policy_dt,
         }
     });
+    // Before the log, which records the pool's size.
+    init_threads(args.threads);
     let mut log = match &args.log {
         Some(path) => Some(RunLog::create(path, &settings, env!("CARGO_PKG_VERSION"))?),
         None => None,
     };
-    init_threads(args.threads);
     let start = Instant::now();
     let imitation = task.swing(task.imitation_theta(), false)?;
     let interrupt = interrupt_flag();
@@ -172,7 +175,6 @@ pub fn run(args: &TballArgs) -> Result<()> {
             &mut method,
             &config,
             SeedReport {
-                first_seed: args.seed,
                 quiet: args.json,
                 run_name: &run_name,
             },
@@ -184,9 +186,6 @@ pub fn run(args: &TballArgs) -> Result<()> {
         if stop {
             break;
         }
-    }
-    if let Some(l) = log {
-        l.finish()?;
     }
     let elapsed = start.elapsed().as_secs_f64();
     let (xs, med, lo, hi) = median_curve(&runs);
@@ -209,6 +208,15 @@ pub fn run(args: &TballArgs) -> Result<()> {
     summary["imitation_tracking_rms"] = serde_json::json!(imitation.episode.tracking_rms);
     summary["imitation_tracking_max"] = serde_json::json!(imitation.episode.tracking_max);
     summary["elapsed_s"] = serde_json::json!(elapsed);
+    if let Some(mut l) = log {
+        // The scenes after all learning records, so the log stays in time
+        // order: the imitated swing and the first seed's final swing.
+        if let Some(first) = runs.first() {
+            write_swing_scenes(&mut l, &task, &first.theta)?;
+        }
+        l.set_results(&summary);
+        l.finish()?;
+    }
     if args.json {
         println!("{summary}");
     } else {

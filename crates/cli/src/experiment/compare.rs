@@ -35,8 +35,12 @@
 //! `results.csv`, `results.md` (also printed on stdout), `compare.mcap` (the
 //! full log: metadata `config` with the whole comparison's settings, tuning
 //! and per-run outcome; runs `{policy}/{task}/{estimator}/seed{n}` with the
-//! iteration channel and the final movement; runs
-//! `{policy}/{task}/{initial,analytic,optimum}` with the reference movements),
+//! iteration channel and the final movement; the median curve over the seeds
+//! of each configuration, `/median/{policy}/{task}/{estimator}`
+//! ([`MedianRecord`]: median and quartiles of the gap, the points of Fig. 4);
+//! runs `{policy}/{task}/{initial,analytic,optimum}` with the reference
+//! movements; written in log-time order, learning records first, movements
+//! after them on the movement clock, see the [`log`](crate::log) module),
 //! `tuning.rs` (the tuned table in the format
 //! of `crates/sim/src/tuned.rs`), and the figures
 //! `fig4_learning_curves`, `fig2_reach_{dmp,spline}` and
@@ -63,6 +67,7 @@ use motorskill_estimators::learn::{Problem, Task};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 use rayon::prelude::*;
+use serde::Serialize;
 use serde_json::{Value, json};
 
 pub use super::runs::{Choice, CompareOptions, Config};
@@ -70,45 +75,172 @@ use super::runs::{Outcome, Progress, run_one, run_settings, task_of};
 use super::table::{Row, results_csv, results_md, row_of, tuning_rs};
 use super::tuning::{TUNING_SEED_BASE, Tuned, arms_of, coarse_grid, tune};
 use crate::constants::DIVERGED_GAP;
-use crate::log::{RunLog, TrajectoryRecord, read_log};
+use crate::log::{ChannelId, IterationRecord, LogMessage, RunLog, TrajectoryRecord, read_log};
 use crate::output::write_atomic;
 use crate::plot::figures_from_log;
+use crate::plot::from_log::{GapQuartiles, gap_quartiles};
 use crate::settings::{DEFAULT_ROLLOUTS, LearnSettings, tuned};
 
+/// Topic prefix of the median learning curves of a compare log:
+/// `/median/{policy}/{task}/{estimator}`, one [`MedianRecord`] per update.
+pub const MEDIAN_TOPIC_PREFIX: &str = "/median";
+
+/// One point of the median learning curve of a configuration over its
+/// seeds (the curve of Fig. 4), the message of
+/// `/median/{policy}/{task}/{estimator}`, logged at `iteration × 1 s` like
+/// the runs' iteration records. A value that is not finite (a quantile
+/// touching a diverged run, log₁₀ of 0 rollouts) is left out of the message,
+/// as in the standard records (see [`records`](crate::log::records)).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MedianRecord {
+    /// Update index.
+    pub iteration: u64,
+    /// Rollouts used by then.
+    pub rollouts: u64,
+    /// Seeds of the configuration.
+    pub seeds: usize,
+    /// Seeds counted as +∞ here (diverged, or ended earlier).
+    pub failed: usize,
+    /// Median over the seeds of the normalised gap.
+    #[serde(skip_serializing_if = "non_finite")]
+    pub gap: f64,
+    /// Lower quartile of the gap.
+    #[serde(skip_serializing_if = "non_finite")]
+    pub gap_q25: f64,
+    /// Upper quartile of the gap.
+    #[serde(skip_serializing_if = "non_finite")]
+    pub gap_q75: f64,
+    /// log₁₀ of `rollouts`, for a log-log plot.
+    #[serde(skip_serializing_if = "non_finite")]
+    pub log10_rollouts: f64,
+    /// log₁₀ of `gap`.
+    #[serde(skip_serializing_if = "non_finite")]
+    pub log10_gap: f64,
+    /// log₁₀ of `gap_q25`.
+    #[serde(skip_serializing_if = "non_finite")]
+    pub log10_gap_q25: f64,
+    /// log₁₀ of `gap_q75`.
+    #[serde(skip_serializing_if = "non_finite")]
+    pub log10_gap_q75: f64,
+}
+
+fn non_finite(x: &f64) -> bool {
+    !x.is_finite()
+}
+
+impl MedianRecord {
+    fn new(seeds: usize, p: &GapQuartiles) -> Self {
+        MedianRecord {
+            iteration: p.iteration,
+            rollouts: p.rollouts,
+            seeds,
+            failed: p.failed,
+            gap: p.median,
+            gap_q25: p.q25,
+            gap_q75: p.q75,
+            log10_rollouts: (p.rollouts as f64).log10(),
+            log10_gap: p.median.log10(),
+            log10_gap_q25: p.q25.log10(),
+            log10_gap_q75: p.q75.log10(),
+        }
+    }
+}
+
+impl LogMessage for MedianRecord {
+    const SCHEMA_NAME: &'static str = "motorskill.MedianRecord";
+    fn json_schema() -> Value {
+        let count = |d: &str| json!({ "type": "integer", "minimum": 0, "description": d });
+        let number = |d: &str| json!({ "type": "number", "description": d });
+        json!({
+            "title": Self::SCHEMA_NAME,
+            "description": "Median and quartiles over the seeds of the normalised gap at one update",
+            "type": "object",
+            "properties": {
+                "iteration": count("Update index"),
+                "rollouts": count("Rollouts used by then"),
+                "seeds": count("Seeds of the configuration"),
+                "failed": count("Seeds counted as +inf here (diverged or ended)"),
+                "gap": number("Median of the normalised gap (absent when infinite)"),
+                "gap_q25": number("Lower quartile of the gap"),
+                "gap_q75": number("Upper quartile of the gap"),
+                "log10_rollouts": number("log10 of rollouts"),
+                "log10_gap": number("log10 of the median gap"),
+                "log10_gap_q25": number("log10 of the lower quartile"),
+                "log10_gap_q75": number("log10 of the upper quartile")
+            },
+            "required": ["iteration", "rollouts", "seeds", "failed"]
+        })
+    }
+}
+
 /// Writes `compare.mcap`: the metadata (`config`) holds the whole
-/// comparison's settings, the tuning and the per-run outcome; run
+/// comparison's settings, the tuning and the per-run outcome, the metadata
+/// `results` the totals and the results table (`results`); run
 /// `{policy}/{task}/{estimator}/seed{n}` holds the iteration channel and the
-/// final noise-free movement (not for diverged runs); runs
+/// final noise-free movement (not for diverged runs);
+/// `/median/{policy}/{task}/{estimator}` the median curve over the seeds
+/// (`medians`: configuration name, seeds, points); runs
 /// `{policy}/{task}/{initial,analytic,optimum}` hold the movements of θ0, of
 /// the paper's analytic optimum and of the exact θ*.
+///
+/// Messages are written in log-time order: every run's (and median's)
+/// record of update 0, then of update 1, …, then all movements together on
+/// the movement clock, step by step.
 fn write_log(
     path: &Path,
     meta: &Value,
+    results: &Value,
     tasks: &[(PolicyKind, TaskKind, BenchmarkTask)],
     runs: &[(String, Outcome)],
+    medians: &[(String, usize, Vec<GapQuartiles>)],
 ) -> Result<()> {
     let mut log = RunLog::create(path, meta, env!("CARGO_PKG_VERSION"))?;
+    log.set_results(results);
+    // Learning clock: (iteration, order) → what to write there.
+    enum Entry<'a> {
+        Run(&'a str, &'a IterationRecord),
+        Median(ChannelId, MedianRecord),
+    }
+    let mut entries: Vec<(u64, Entry<'_>)> = Vec::new();
+    for (name, o) in runs {
+        entries.extend(o.records.iter().map(|r| (r.iteration, Entry::Run(name, r))));
+    }
+    for (name, seeds, points) in medians {
+        let ch = log.add_channel_for::<MedianRecord>(&format!("{MEDIAN_TOPIC_PREFIX}/{name}"))?;
+        entries.extend(
+            points
+                .iter()
+                .map(|p| (p.iteration, Entry::Median(ch, MedianRecord::new(*seeds, p)))),
+        );
+    }
+    // Stable: within an update, runs in order, then the medians.
+    entries.sort_by_key(|e| e.0);
+    for (iteration, entry) in &entries {
+        match entry {
+            Entry::Run(name, r) => log.log_iteration_in(name, r)?,
+            Entry::Median(ch, m) => log.write_learning(*ch, *iteration, m)?,
+        }
+    }
+    // Movement clock: every movement from its start, interleaved.
+    let mut movements: Vec<(String, TrajectoryRecord)> = Vec::new();
     for (p, t, task) in tasks {
         let bench = task.benchmark();
         let opt = task.optimum();
         let prefix = format!("{p}/{t}");
-        log.log_trajectory_in(
-            &format!("{prefix}/initial"),
-            &TrajectoryRecord::from_movement(&bench.movement(&opt.theta0)?),
-        )?;
-        log.log_trajectory_in(
-            &format!("{prefix}/analytic"),
-            &TrajectoryRecord::from_movement(&bench.analytic_movement()),
-        )?;
-        log.log_trajectory_in(
-            &format!("{prefix}/optimum"),
-            &TrajectoryRecord::from_movement(&bench.movement(&opt.theta_star)?),
-        )?;
+        movements.push((
+            format!("{prefix}/initial"),
+            TrajectoryRecord::from_movement(&bench.movement(&opt.theta0)?),
+        ));
+        movements.push((
+            format!("{prefix}/analytic"),
+            TrajectoryRecord::from_movement(&bench.analytic_movement()),
+        ));
+        movements.push((
+            format!("{prefix}/optimum"),
+            TrajectoryRecord::from_movement(&bench.movement(&opt.theta_star)?),
+        ));
     }
     for (name, o) in runs {
-        for r in &o.records {
-            log.log_iteration_in(name, r)?;
-        }
         let (p, t) = name_policy_task(name);
         if !o.diverged
             && let Some(last) = o.records.last()
@@ -117,9 +249,12 @@ fn write_log(
                 .find(|(pp, tt, _)| pp.name() == p && tt.name() == t)
         {
             let m = task.benchmark().movement(&last.theta)?;
-            log.log_trajectory_in(name, &TrajectoryRecord::from_movement(&m))?;
+            movements.push((name.clone(), TrajectoryRecord::from_movement(&m)));
         }
     }
+    let movements: Vec<(&str, &TrajectoryRecord)> =
+        movements.iter().map(|(n, m)| (n.as_str(), m)).collect();
+    log.log_trajectories_in(&movements)?;
     log.finish()?;
     Ok(())
 }
@@ -401,11 +536,31 @@ fn compare_into(
         "runs": runs_json,
     });
 
+    let medians: Vec<(String, usize, Vec<GapQuartiles>)> = configs
+        .iter()
+        .zip(&per_cfg)
+        .map(|(c, o)| {
+            let runs: Vec<(&[IterationRecord], bool)> = o
+                .iter()
+                .map(|o| (o.records.as_slice(), o.diverged))
+                .collect();
+            (c.name(), o.len(), gap_quartiles(&runs))
+        })
+        .collect();
+
     let mut files = Vec::new();
     let mcap_path = staging.join("compare.mcap");
-    write_log(&mcap_path, &meta, tasks, &runs)?;
-    files.push(mcap_path.clone());
     let md = results_md(&rows, opts.seeds, opts.rollouts);
+    // The metadata record `results`: the totals and the results table.
+    let results = json!({
+        "tune_rollouts": tune_rollouts,
+        "eval_rollouts": eval_rollouts,
+        "elapsed_s": elapsed,
+        "results_csv": results_csv(&rows),
+        "results_md": md,
+    });
+    write_log(&mcap_path, &meta, &results, tasks, &runs, &medians)?;
+    files.push(mcap_path.clone());
     for (name, text) in [
         ("results.csv", results_csv(&rows)),
         ("results.md", md.clone()),

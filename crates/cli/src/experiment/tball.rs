@@ -9,9 +9,10 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use motorskill_estimators::learn::{IterationInfo, LearnConfig, Method, Observer, learn};
+use motorskill_sim::tball::DEFAULT_URDF;
 use motorskill_sim::tball_task::TballTask;
 
-use crate::log::foxglove::write_swing_scene;
+use crate::log::foxglove::{SwingScene, write_swing_scene};
 use crate::log::{LogObserver, RunLog};
 use crate::observers::{InterruptObserver, ProgressObserver};
 use crate::output::write_atomic;
@@ -73,36 +74,32 @@ pub struct SeedRun {
     pub curve: Vec<(u64, f64)>,
     /// Whether the run was stopped early.
     pub interrupted: bool,
+    /// The final θ (whose swing the summary reports as `final_distance`).
+    pub theta: Vec<f64>,
 }
 
 /// How one seed's run reports: to the log, to stderr.
 #[derive(Debug, Clone, Copy)]
 pub struct SeedReport<'a> {
-    /// The first seed of the experiment: its run logs the 3-D scene.
-    pub first_seed: u64,
     /// No per-update echo on stderr.
     pub quiet: bool,
     /// The log's run (`""` for a single seed).
     pub run_name: &'a str,
 }
 
-/// One learning run (one seed) of `method` from the imitation, best swing
-/// logged: the 3-D scene of the best swing is logged once, for the run of
-/// `report.first_seed`. Unless `report.quiet`, every update is echoed on
-/// stderr.
+/// One learning run (one seed) of `method` from the imitation, keeping the
+/// best swing, its updates logged to `log` (the 3-D scenes are written by
+/// [`write_swing_scenes`] once all seeds have learned). Unless
+/// `report.quiet`, every update is echoed on stderr.
 pub fn run_seed(
     task: &TballTask,
     method: &mut dyn Method,
     config: &LearnConfig,
     report: SeedReport<'_>,
-    mut log: Option<&mut RunLog>,
+    log: Option<&mut RunLog>,
     interrupt: &Arc<std::sync::atomic::AtomicBool>,
 ) -> Result<SeedRun> {
-    let SeedReport {
-        first_seed,
-        quiet,
-        run_name,
-    } = report;
+    let SeedReport { quiet, run_name } = report;
     let label = format!("tball seed {}", config.seed);
     let mut progress = ProgressObserver::new(config.budget as u64, &label);
     let mut stop = InterruptObserver(Arc::clone(interrupt));
@@ -120,7 +117,7 @@ pub fn run_seed(
         ControlFlow::Continue(())
     };
     let (result, log_error) = {
-        let mut log_obs = log.as_deref_mut().map(|l| {
+        let mut log_obs = log.map(|l| {
             LogObserver::new(l, run_name).with_extras(|info| {
                 info.extras
                     .iter()
@@ -142,15 +139,6 @@ pub fn run_seed(
     }
     let result = result?;
     let final_swing = task.swing(&result.theta, false)?;
-    // The 3-D scene of the best swing, once (first seed) per log.
-    if let Some(l) = log
-        && (run_name.is_empty() || run_name == format!("seed{first_seed}"))
-    {
-        let best_swing = task.swing(&best.theta, true)?;
-        if let Some(rec) = &best_swing.episode.recording {
-            write_swing_scene(l, rec)?;
-        }
-    }
     let summary = serde_json::json!({
         "seed": config.seed,
         "final_distance": final_swing.episode.distance,
@@ -170,7 +158,60 @@ pub fn run_seed(
         summary,
         curve: best.curve,
         interrupted: result.stopped,
+        theta: result.theta,
     })
+}
+
+/// Name and media type of the URDF attached to a T-ball log.
+pub fn urdf_attachment(task: &TballTask) -> (String, &'static str) {
+    let name = task
+        .sim()
+        .urdf_path()
+        .and_then(|p| p.file_name())
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| DEFAULT_URDF.to_string());
+    (name, "application/xml")
+}
+
+/// Gap (s) on the movement clock between the landing of the imitated ball
+/// and the start of the learned swing (rounded up to a whole second).
+pub const SWING_GAP_S: f64 = 1.0;
+
+/// Writes the T-ball scene of a log: the URDF as an attachment, then on
+/// `/tf`, `/scene`, `/joint_states` and `/joint_states/desired`
+/// ([`crate::log::foxglove::swing`]) the imitated swing from 0 s of the
+/// movement clock and the learned swing `learned_theta` (the final θ of the
+/// first seed, whose distance the summary reports as `final_distance`) from the
+/// next whole second at least [`SWING_GAP_S`] after the imitated ball
+/// landed. Each swing runs the whole episode and then the ball's flight
+/// until it lands. Returns the movement-clock start (s) of the learned
+/// swing.
+pub fn write_swing_scenes(
+    log: &mut RunLog,
+    task: &TballTask,
+    learned_theta: &[f64],
+) -> Result<f64> {
+    let (name, media_type) = urdf_attachment(task);
+    log.attach(&name, media_type, task.sim().urdf().as_bytes())?;
+    let imitated = task.swing(task.imitation_theta(), true)?;
+    let mut start = 0.0;
+    if let Some(rec) = &imitated.episode.recording {
+        let how = SwingScene {
+            label: "imitated",
+            start,
+        };
+        let end = write_swing_scene(log, rec, &how)?;
+        start = (end + SWING_GAP_S).ceil();
+    }
+    let learned = task.swing(learned_theta, true)?;
+    if let Some(rec) = &learned.episode.recording {
+        let how = SwingScene {
+            label: "learned",
+            start,
+        };
+        write_swing_scene(log, rec, &how)?;
+    }
+    Ok(start)
 }
 
 /// Median, min and max of the noise-free distance over seeds at each rollout count.

@@ -3,9 +3,16 @@
 //! A run log is an [MCAP](https://mcap.dev) file that Foxglove opens directly.
 //! It holds
 //!
-//! * one metadata record named [`METADATA_NAME`] (`"config"`) with the keys
-//!   `"config"` (the resolved configuration as a JSON string) and `"version"`
-//!   (the program version);
+//! * one metadata record named [`METADATA_NAME`] (`"config"`), written at
+//!   creation, with the keys `"config"` (the resolved configuration as a
+//!   JSON string), `"version"` (the program version), `"revision"` (the git
+//!   commit of the build, [`PROGRAM_REVISION`]), `"command_line"` (the
+//!   process's arguments as a JSON array), `"start_time"` (UTC, RFC 3339)
+//!   and `"threads"` (worker threads);
+//! * one metadata record named [`RESULTS_METADATA_NAME`] (`"results"`),
+//!   written when the log is finished if the command set results
+//!   ([`RunLog::set_results`]; also after Ctrl-C), with the keys
+//!   `"results"` (the command's JSON summary) and `"end_time"`;
 //! * JSON channels (schema encoding `jsonschema`, message encoding `json`):
 //!   `/learning/iteration` ([`IterationRecord`]), `/learning/rollout`
 //!   ([`RolloutRecord`]), `/trajectory` (one [`TrajectoryPoint`] per time step
@@ -22,19 +29,33 @@
 //! `""` (used by the methods without `_in`) means the plain topics.
 //! [`read_log`] groups the records back by run name.
 //!
-//! # Simulated clock
+//! # Time layout
 //!
-//! Log times are not wall-clock times, so that Foxglove's plot panel draws the
-//! learning curves directly against its time axis:
+//! Log times are not wall-clock times but two simulated clocks, one after the
+//! other, so that Foxglove's plot panel draws the learning curves directly
+//! against its time axis and the movements play after them:
 //!
-//! * `/learning/iteration` and `/learning/rollout`: `log_time = iteration × 1 s`
-//!   (uniform, always increasing). The rollouts used so far are the field
-//!   `rollouts`; plot against it with Foxglove's "message path" x axis.
-//! * `/trajectory` and `/joint_states`: the movement's own time `t`
-//!   (seconds from the start of the movement).
+//! * the learning clock, from 0: `/learning/iteration` and
+//!   `/learning/rollout` (and the medians of a compare log) at
+//!   `log_time = iteration × 1 s` ([`channels::iteration_time_ns`]; uniform,
+//!   always increasing). The rollouts used so far are the field `rollouts`;
+//!   plot against it with Foxglove's "message path" x axis.
+//! * the movement clock, from 2 s after the last iteration
+//!   ([`channels::MOVEMENT_GAP_NS`]): `/trajectory`, `/joint_states` and the
+//!   3-D scene at `start + t`, `t` the movement's own time (seconds from the
+//!   start of the movement; the field `t` of the messages keeps it). A run
+//!   of M iterations (0 … M) thus spans 0 … M s of learning, then its 2 s
+//!   movement at M + 2 … M + 4 s.
 //!
-//! Both clocks start at 0, so the movement overlaps the first iterations on
-//! Foxglove's timeline; the channels are separate, so the plots do not mix.
+//! The movement clock's start is fixed when the first movement is written:
+//! 2 s after the latest learning record so far (0 in a log without any), or
+//! earlier with [`RunLog::set_movement_start_after`] by a writer that knows
+//! its last iteration up front. [`RunLog::movement_time_ns`] gives a log
+//! time on it (also for the time stamps inside Foxglove messages),
+//! [`RunLog::log_trajectories_in`] writes several movements interleaved.
+//! Writers keep the file in log-time order (every learning record, then the
+//! movements), so Foxglove seeks by reading only the chunks of the time it
+//! shows.
 //!
 //! # Robustness
 //!
@@ -46,8 +67,12 @@
 //! logged. A path that cannot be written fails at creation, before any
 //! learning, and leaves no file behind.
 //!
-//! Non-finite numbers are written as JSON `null` (serde_json's behaviour) and
-//! read back as NaN.
+//! The JSON schemas follow the rules of Foxglove's parser (one `type` string
+//! per field, `properties` on every object, no maps; see [`records`]), and
+//! the `foxglove.*` schemas are the official ones, vendored
+//! ([`foxglove::schemas`]). A number that is not finite is left out of its
+//! message (an array with one, the whole array) and read back as NaN (an
+//! empty array); `null`s of older logs read back as NaN too.
 //!
 //! # Example
 //!
@@ -93,7 +118,9 @@ mod tests;
 
 pub use channels::{
     ChannelId, ITERATION_TOPIC, JOINT_STATES_TOPIC, LogMessage, MESSAGE_ENCODING,
-    METADATA_CONFIG_KEY, METADATA_NAME, METADATA_VERSION_KEY, ROLLOUT_TOPIC, SCHEMA_ENCODING,
+    METADATA_COMMAND_LINE_KEY, METADATA_CONFIG_KEY, METADATA_END_TIME_KEY, METADATA_NAME,
+    METADATA_RESULTS_KEY, METADATA_REVISION_KEY, METADATA_START_TIME_KEY, METADATA_THREADS_KEY,
+    METADATA_VERSION_KEY, PROGRAM_REVISION, RESULTS_METADATA_NAME, ROLLOUT_TOPIC, SCHEMA_ENCODING,
     TRAJECTORY_TOPIC, seconds_to_ns,
 };
 pub use error::LogError;

@@ -1,5 +1,6 @@
-//! Reading a run log back: [`read_log`] returns the configuration, version
-//! and the typed records of every run ([`LogContents`], [`RunContents`]).
+//! Reading a run log back: [`read_log`] returns the metadata (configuration,
+//! version, results and every other metadata record) and the typed records
+//! of every run ([`LogContents`], [`RunContents`]).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -9,7 +10,8 @@ use serde_json::Value;
 
 use super::channels::{
     ITERATION_TOPIC, JOINT_STATES_TOPIC, MESSAGE_ENCODING, METADATA_CONFIG_KEY, METADATA_NAME,
-    METADATA_VERSION_KEY, ROLLOUT_TOPIC, TRAJECTORY_TOPIC,
+    METADATA_RESULTS_KEY, METADATA_VERSION_KEY, RESULTS_METADATA_NAME, ROLLOUT_TOPIC,
+    TRAJECTORY_TOPIC,
 };
 use super::error::LogError;
 use super::records::{
@@ -37,6 +39,15 @@ pub struct LogContents {
     pub config: Value,
     /// The program version from the metadata record (empty if absent).
     pub version: String,
+    /// The results from the metadata record
+    /// [`RESULTS_METADATA_NAME`]
+    /// (`Value::Null` if the log has none, e.g. a log of an older version).
+    pub results: Value,
+    /// Every metadata record, by name: its entries as written (e.g.
+    /// `metadata["config"]["revision"]`, `metadata["config"]["start_time"]`,
+    /// `metadata["results"]["end_time"]`). Of two records of one name the
+    /// later wins.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
     /// Runs by name (`""` for the plain topics), in name order.
     pub runs: BTreeMap<String, RunContents>,
     /// Number of messages per topic, all channels included (also scene and
@@ -89,27 +100,31 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
     };
     let bytes = std::fs::read(path).map_err(|e| read_err(e.to_string()))?;
 
-    let mut config = Value::Null;
-    let mut version = String::new();
+    let mut metadata: BTreeMap<String, BTreeMap<String, String>> = BTreeMap::new();
     let reader = mcap::read::LinearReader::new(&bytes).map_err(|e| read_err(e.to_string()))?;
     for record in reader {
         let record = record.map_err(|e| read_err(e.to_string()))?;
         if let mcap::records::Record::Metadata(meta) = record {
-            if meta.name != METADATA_NAME {
-                continue;
-            }
-            if let Some(text) = meta.metadata.get(METADATA_CONFIG_KEY) {
-                config = serde_json::from_str(text).map_err(|e| LogError::BadRecord {
-                    path: path.to_path_buf(),
-                    topic: format!("metadata {METADATA_NAME}"),
-                    reason: e.to_string(),
-                })?;
-            }
-            if let Some(v) = meta.metadata.get(METADATA_VERSION_KEY) {
-                version = v.clone();
-            }
+            metadata.insert(meta.name, meta.metadata);
         }
     }
+    let json_entry = |name: &str, key: &str| -> Result<Value, LogError> {
+        match metadata.get(name).and_then(|m| m.get(key)) {
+            Some(text) => serde_json::from_str(text).map_err(|e| LogError::BadRecord {
+                path: path.to_path_buf(),
+                topic: format!("metadata {name}"),
+                reason: e.to_string(),
+            }),
+            None => Ok(Value::Null),
+        }
+    };
+    let config = json_entry(METADATA_NAME, METADATA_CONFIG_KEY)?;
+    let results = json_entry(RESULTS_METADATA_NAME, METADATA_RESULTS_KEY)?;
+    let version = metadata
+        .get(METADATA_NAME)
+        .and_then(|m| m.get(METADATA_VERSION_KEY))
+        .cloned()
+        .unwrap_or_default();
 
     let mut runs: BTreeMap<String, RunContents> = BTreeMap::new();
     let mut points: BTreeMap<String, Vec<TrajectoryPoint>> = BTreeMap::new();
@@ -168,6 +183,8 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
     Ok(LogContents {
         config,
         version,
+        results,
+        metadata,
         runs,
         message_counts,
     })

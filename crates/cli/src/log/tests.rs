@@ -81,7 +81,7 @@ fn log_is_valid_mcap_with_json_schemas_and_metadata() {
     let cfg: Value = serde_json::from_str(&meta.metadata["config"]).unwrap();
     assert_eq!(cfg, config());
 
-    // Simulated clock: iterations at m seconds, trajectory at t.
+    // Simulated clocks: iterations at m seconds, the trajectory at t after them.
     let mut iteration_times = Vec::new();
     let mut trajectory_times = Vec::new();
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
@@ -96,7 +96,8 @@ fn log_is_valid_mcap_with_json_schemas_and_metadata() {
         iteration_times,
         (0..5).map(|m| m * NS_PER_S).collect::<Vec<_>>()
     );
-    assert_eq!(trajectory_times[3], 30_000_000);
+    // The movement clock starts 2 s after the last iteration (4 s).
+    assert_eq!(trajectory_times[3], 6 * NS_PER_S + 30_000_000);
 
     // No temporary file left behind.
     let names: Vec<_> = std::fs::read_dir(dir.path())
@@ -183,9 +184,67 @@ fn non_finite_values_round_trip_as_nan() {
     let contents = read_log(&path).unwrap();
     let back = &contents.main_run().unwrap().iterations[0];
     assert!(back.gap.is_nan());
-    assert!(back.theta[0].is_nan());
-    assert_eq!(back.theta[1], 1.0);
+    // An array with a non-finite entry is left out as a whole: read back empty.
+    assert!(back.theta.is_empty());
     assert_eq!(back.extras["distance"], 4.5);
+    // In the message the non-finite numbers are left out, not `null`.
+    let bytes = std::fs::read(&path).unwrap();
+    let msg = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap();
+    let v: Value = serde_json::from_slice(&msg.data).unwrap();
+    assert!(v.get("gap").is_none() && v.get("theta").is_none(), "{v}");
+    assert_eq!(v["extras"]["distance"], 4.5);
+    assert!(!String::from_utf8_lossy(&msg.data).contains("null"));
+}
+
+#[test]
+fn logs_with_null_numbers_still_read_as_nan() {
+    // Older logs wrote non-finite numbers as `null`.
+    let old = r#"{"iteration":1,"rollouts":2,"steps":3,"noise_free_return":null,"gap":null,
+        "gradient_norm":1.0,"step_size":null,"theta":[null,1.0],"extras":{"distance":null}}"#;
+    let rec: IterationRecord = serde_json::from_str(old).unwrap();
+    assert!(rec.noise_free_return.is_nan() && rec.gap.is_nan() && rec.step_size.is_nan());
+    assert!(rec.theta[0].is_nan());
+    assert_eq!(rec.theta[1], 1.0);
+    assert!(rec.extras["distance"].is_nan());
+    // And absent fields read as NaN (or empty).
+    let new: IterationRecord =
+        serde_json::from_str(r#"{"iteration":1,"rollouts":2,"steps":3}"#).unwrap();
+    assert!(new.noise_free_return.is_nan() && new.gap.is_nan());
+    assert!(new.theta.is_empty() && new.extras.is_empty());
+}
+
+#[test]
+fn metadata_describes_the_run_and_its_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("meta.mcap");
+    let mut log = RunLog::create(&path, &config(), "9.9.9").unwrap();
+    log.set_results(&serde_json::json!({ "final_gap": 0.5 }));
+    log.finish().unwrap();
+    let contents = read_log(&path).unwrap();
+    assert_eq!(contents.config, config());
+    assert_eq!(contents.version, "9.9.9");
+    assert_eq!(contents.results["final_gap"], 0.5);
+    let meta = &contents.metadata["config"];
+    assert_eq!(meta["revision"], crate::log::channels::PROGRAM_REVISION);
+    let args: Vec<String> = serde_json::from_str(&meta["command_line"]).unwrap();
+    assert!(!args.is_empty());
+    assert!(meta["start_time"].ends_with('Z') && meta["start_time"].len() == 20);
+    assert!(meta["threads"].parse::<usize>().unwrap() >= 1);
+    assert!(contents.metadata["results"]["end_time"].ends_with('Z'));
+
+    // Without results: no record, `Value::Null`.
+    let plain = dir.path().join("plain.mcap");
+    RunLog::create(&plain, &config(), "v")
+        .unwrap()
+        .finish()
+        .unwrap();
+    let contents = read_log(&plain).unwrap();
+    assert_eq!(contents.results, Value::Null);
+    assert!(!contents.metadata.contains_key("results"));
 }
 
 #[test]

@@ -6,6 +6,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde::Serialize;
 use serde_json::Value;
@@ -13,10 +14,13 @@ use tempfile::TempPath;
 
 use super::channels::{
     ChannelId, ITERATION_TOPIC, JOINT_STATES_TOPIC, LogMessage, MESSAGE_ENCODING,
-    METADATA_CONFIG_KEY, METADATA_NAME, METADATA_VERSION_KEY, NS_PER_S, ROLLOUT_TOPIC,
-    SCHEMA_ENCODING, TRAJECTORY_TOPIC, seconds_to_ns,
+    METADATA_COMMAND_LINE_KEY, METADATA_CONFIG_KEY, METADATA_END_TIME_KEY, METADATA_NAME,
+    METADATA_RESULTS_KEY, METADATA_REVISION_KEY, METADATA_START_TIME_KEY, METADATA_THREADS_KEY,
+    METADATA_VERSION_KEY, PROGRAM_REVISION, RESULTS_METADATA_NAME, ROLLOUT_TOPIC, SCHEMA_ENCODING,
+    TRAJECTORY_TOPIC, iteration_time_ns, movement_start_ns, seconds_to_ns,
 };
 use super::error::LogError;
+use super::foxglove::schemas::official_schema;
 use super::records::{
     IterationRecord, JointStateRecord, RolloutRecord, TrajectoryPoint, TrajectoryRecord,
 };
@@ -40,6 +44,20 @@ pub struct RunLog {
     channel_topics: HashMap<u16, String>,
     /// Next sequence number per channel.
     sequences: HashMap<u16, u32>,
+    /// The learning and movement clocks.
+    clock: Clock,
+    /// The results set by [`RunLog::set_results`], written when finishing.
+    results: Option<Value>,
+}
+
+/// The two clocks of a log (see "Time layout" in the [`log`](super) module).
+#[derive(Debug, Clone, Copy, Default)]
+struct Clock {
+    /// Latest log time of a learning record written so far.
+    last_learning_ns: Option<u64>,
+    /// Start of the movement clock, fixed by
+    /// [`RunLog::set_movement_start_after`] or by the first movement message.
+    movement_start_ns: Option<u64>,
 }
 
 impl std::fmt::Debug for RunLog {
@@ -53,8 +71,14 @@ impl std::fmt::Debug for RunLog {
 
 impl RunLog {
     /// Creates a log at `path` and writes the metadata record
-    /// ([`METADATA_NAME`]) with the configuration (as a JSON string) and the
-    /// program version.
+    /// [`METADATA_NAME`] (`"config"`) describing the run: the configuration
+    /// `config_json` (as a JSON string), the program version
+    /// `program_version`, the git revision of the build
+    /// ([`PROGRAM_REVISION`]), the command line (`std::env::args`, as a JSON
+    /// array), the start time (UTC, RFC 3339) and the number of worker
+    /// threads (`rayon::current_num_threads`: size rayon's pool, if at all,
+    /// before creating the log, as only the first sizing of a process takes
+    /// effect). The results follow at the end ([`RunLog::set_results`]).
     ///
     /// The data go to a hidden temporary file in `path`'s directory; `path`
     /// itself appears only when the log is finished. Fails with
@@ -105,16 +129,12 @@ impl RunLog {
             topics: HashMap::new(),
             channel_topics: HashMap::new(),
             sequences: HashMap::new(),
+            clock: Clock::default(),
+            results: None,
         };
         let metadata = mcap::records::Metadata {
             name: METADATA_NAME.to_string(),
-            metadata: BTreeMap::from([
-                (METADATA_CONFIG_KEY.to_string(), config_json.to_string()),
-                (
-                    METADATA_VERSION_KEY.to_string(),
-                    program_version.to_string(),
-                ),
-            ]),
+            metadata: run_metadata(config_json, program_version),
         };
         let result = log.writer_mut()?.write_metadata(&metadata);
         if let Err(e) = result {
@@ -161,16 +181,47 @@ impl RunLog {
             .and_then(|schema| {
                 writer.add_channel(schema, topic, MESSAGE_ENCODING, &BTreeMap::new())
             });
-        let id = ids.map_err(|e| self.write_err(e))?;
+        let id = ids.map_err(|e| self.write_err(with_causes(&e)))?;
         self.channel_topics.insert(id, topic.to_string());
         Ok(ChannelId(id))
     }
 
     /// Adds a JSON channel on `topic` for the message type `T`, with `T`'s
-    /// schema name and JSON schema.
+    /// schema name and JSON schema. The schema of an official Foxglove
+    /// message (`foxglove.*`) is written as the vendored official text
+    /// ([`official_schema`]), byte for byte.
     pub fn add_channel_for<T: LogMessage>(&mut self, topic: &str) -> Result<ChannelId, LogError> {
-        let schema = T::json_schema().to_string();
-        self.add_channel(topic, T::SCHEMA_NAME, &schema)
+        match official_schema(T::SCHEMA_NAME) {
+            Some(text) => self.add_channel(topic, T::SCHEMA_NAME, text),
+            None => {
+                let schema = T::json_schema().to_string();
+                self.add_channel(topic, T::SCHEMA_NAME, &schema)
+            }
+        }
+    }
+
+    /// Sets the results of the run (e.g. the command's JSON summary), written
+    /// as the metadata record [`RESULTS_METADATA_NAME`] (`"results"`: the
+    /// JSON text and the end time) when the log is finished, also by
+    /// [`Drop`]. A later call replaces the earlier results; a command that is
+    /// interrupted sets what it has before finishing.
+    pub fn set_results(&mut self, results: &Value) {
+        self.results = Some(results.clone());
+    }
+
+    /// Writes a metadata record `name` with `entries` now (Foxglove lists the
+    /// metadata records of a file in its metadata panel).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        let metadata = mcap::records::Metadata {
+            name: name.to_string(),
+            metadata: entries,
+        };
+        let result = self.writer_mut()?.write_metadata(&metadata);
+        result.map_err(|e| self.write_err(with_causes(&e)))
     }
 
     /// The channel of type `T` on `topic`, created on first use.
@@ -207,10 +258,12 @@ impl RunLog {
         };
         *sequence = sequence.wrapping_add(1);
         let result = self.writer_mut()?.write_to_known_channel(&header, &data);
-        result.map_err(|e| self.write_err(e))
+        result.map_err(|e| self.write_err(with_causes(&e)))
     }
 
-    /// Writes `message` on `channel` at `seconds` of the simulated clock.
+    /// Writes `message` on `channel` at log time `seconds` as given (neither
+    /// clock's start added; see [`RunLog::write_learning`] and
+    /// [`RunLog::write_movement_at`]).
     pub fn write_at<T: Serialize + ?Sized>(
         &mut self,
         channel: ChannelId,
@@ -218,6 +271,62 @@ impl RunLog {
         message: &T,
     ) -> Result<(), LogError> {
         self.write(channel, seconds_to_ns(seconds), message)
+    }
+
+    /// Writes `message` on `channel` at the learning-clock time of
+    /// iteration `iteration` (`iteration × 1 s`), like the iteration records
+    /// (for example the medians of a compare log).
+    pub fn write_learning<T: Serialize + ?Sized>(
+        &mut self,
+        channel: ChannelId,
+        iteration: u64,
+        message: &T,
+    ) -> Result<(), LogError> {
+        let time = iteration_time_ns(iteration);
+        self.write(channel, time, message)?;
+        let last = &mut self.clock.last_learning_ns;
+        *last = Some(last.map_or(time, |l| l.max(time)));
+        Ok(())
+    }
+
+    /// Fixes the start of the movement clock for learning records up to
+    /// iteration `last_iteration` (2 s after it), for a log that writes
+    /// movements before (or between) its learning records, e.g. several
+    /// seeds each followed by its movement. Call it before the first
+    /// movement; without it the movement clock starts 2 s after the latest
+    /// learning record written before the first movement (at 0 if there is
+    /// none).
+    pub fn set_movement_start_after(&mut self, last_iteration: u64) {
+        self.clock.movement_start_ns =
+            Some(movement_start_ns(Some(iteration_time_ns(last_iteration))));
+    }
+
+    /// The start of the movement clock, ns (fixed on the first call, see
+    /// [`RunLog::set_movement_start_after`]).
+    pub fn movement_start_ns(&mut self) -> u64 {
+        *self
+            .clock
+            .movement_start_ns
+            .get_or_insert_with(|| movement_start_ns(self.clock.last_learning_ns))
+    }
+
+    /// The log time of time `t` (seconds from the start of a movement) on the
+    /// movement clock, ns. Channels of movements (e.g. a Foxglove scene) use
+    /// it for their log times and the time stamps inside their messages.
+    pub fn movement_time_ns(&mut self, t: f64) -> u64 {
+        self.movement_start_ns().saturating_add(seconds_to_ns(t))
+    }
+
+    /// Writes `message` on `channel` at time `t` of a movement (seconds from
+    /// its start) on the movement clock.
+    pub fn write_movement_at<T: Serialize + ?Sized>(
+        &mut self,
+        channel: ChannelId,
+        t: f64,
+        message: &T,
+    ) -> Result<(), LogError> {
+        let time = self.movement_time_ns(t);
+        self.write(channel, time, message)
     }
 
     /// Logs an iteration on `/learning/iteration` at `iteration × 1 s`.
@@ -232,7 +341,7 @@ impl RunLog {
         record: &IterationRecord,
     ) -> Result<(), LogError> {
         let ch = self.cached_channel::<IterationRecord>(run_topic(run, ITERATION_TOPIC))?;
-        self.write(ch, record.iteration.saturating_mul(NS_PER_S), record)
+        self.write_learning(ch, record.iteration, record)
     }
 
     /// Logs the returns of one iteration's rollouts on `/learning/rollout` at
@@ -253,12 +362,12 @@ impl RunLog {
             iteration,
             returns: returns.to_vec(),
         };
-        self.write(ch, iteration.saturating_mul(NS_PER_S), &record)
+        self.write_learning(ch, iteration, &record)
     }
 
     /// Logs a movement on `/trajectory`, one [`TrajectoryPoint`] per step at
-    /// its time `t`. The four arrays should have equal lengths; extra entries
-    /// of longer arrays are ignored.
+    /// its time `t` on the movement clock. The four arrays should have equal
+    /// lengths; extra entries of longer arrays are ignored.
     pub fn log_trajectory(&mut self, trajectory: &TrajectoryRecord) -> Result<(), LogError> {
         self.log_trajectory_in("", trajectory)
     }
@@ -269,26 +378,58 @@ impl RunLog {
         run: &str,
         trajectory: &TrajectoryRecord,
     ) -> Result<(), LogError> {
-        let ch = self.cached_channel::<TrajectoryPoint>(run_topic(run, TRAJECTORY_TOPIC))?;
-        let n = trajectory
-            .t
-            .len()
-            .min(trajectory.q.len())
-            .min(trajectory.qd.len())
-            .min(trajectory.qdd.len());
-        for k in 0..n {
-            let point = TrajectoryPoint {
-                t: trajectory.t[k],
-                q: trajectory.q[k],
-                qd: trajectory.qd[k],
-                qdd: trajectory.qdd[k],
-            };
-            self.write_at(ch, point.t, &point)?;
-        }
-        Ok(())
+        self.log_trajectories_in(&[(run, trajectory)])
     }
 
-    /// Logs joint positions on `/joint_states` at their time `t`.
+    /// Logs several movements, each of its run (`(run, movement)`) on
+    /// `/<run>/trajectory`, all on the movement clock from its start and
+    /// interleaved in time order (step by step; the earliest `t` first, ties
+    /// in the order given), so the log stays sorted by log time.
+    pub fn log_trajectories_in(
+        &mut self,
+        movements: &[(&str, &TrajectoryRecord)],
+    ) -> Result<(), LogError> {
+        // (channel, movement, steps, next step) per movement.
+        let mut cursors = Vec::with_capacity(movements.len());
+        for &(run, tr) in movements {
+            let ch = self.cached_channel::<TrajectoryPoint>(run_topic(run, TRAJECTORY_TOPIC))?;
+            let n =
+                tr.t.len()
+                    .min(tr.q.len())
+                    .min(tr.qd.len())
+                    .min(tr.qdd.len());
+            cursors.push((ch, tr, n, 0usize));
+        }
+        let start = self.movement_start_ns();
+        // A k-way merge by log time (movements are short; a linear scan of
+        // the heads is enough).
+        loop {
+            let mut next: Option<(usize, u64)> = None;
+            for (i, &(_, tr, n, k)) in cursors.iter().enumerate() {
+                if k < n {
+                    let time = start.saturating_add(seconds_to_ns(tr.t[k]));
+                    if next.is_none_or(|(_, best)| time < best) {
+                        next = Some((i, time));
+                    }
+                }
+            }
+            let Some((i, time)) = next else {
+                return Ok(());
+            };
+            let (ch, tr, _, k) = cursors[i];
+            let point = TrajectoryPoint {
+                t: tr.t[k],
+                q: tr.q[k],
+                qd: tr.qd[k],
+                qdd: tr.qdd[k],
+            };
+            self.write(ch, time, &point)?;
+            cursors[i].3 += 1;
+        }
+    }
+
+    /// Logs joint positions on `/joint_states` at their time `t` on the
+    /// movement clock.
     pub fn log_joint_state(&mut self, record: &JointStateRecord) -> Result<(), LogError> {
         self.log_joint_state_in("", record)
     }
@@ -300,7 +441,7 @@ impl RunLog {
         record: &JointStateRecord,
     ) -> Result<(), LogError> {
         let ch = self.cached_channel::<JointStateRecord>(run_topic(run, JOINT_STATES_TOPIC))?;
-        self.write_at(ch, record.t, record)
+        self.write_movement_at(ch, record.t, record)
     }
 
     /// Finishes the log: writes the MCAP summary and footer, syncs the file
@@ -318,8 +459,23 @@ impl RunLog {
             });
         };
         let temp = self.temp.take();
+        if let Some(results) = self.results.take() {
+            let metadata = mcap::records::Metadata {
+                name: RESULTS_METADATA_NAME.to_string(),
+                metadata: BTreeMap::from([
+                    (METADATA_RESULTS_KEY.to_string(), results.to_string()),
+                    (
+                        METADATA_END_TIME_KEY.to_string(),
+                        utc_rfc3339(SystemTime::now()),
+                    ),
+                ]),
+            };
+            if let Err(e) = writer.write_metadata(&metadata) {
+                return Err(self.write_err(with_causes(&e)));
+            }
+        }
         if let Err(e) = writer.finish() {
-            return Err(self.write_err(e));
+            return Err(self.write_err(with_causes(&e)));
         }
         let mut buffered = writer.into_inner();
         if let Err(e) = buffered.flush() {
@@ -340,6 +496,22 @@ impl RunLog {
             None => Err(self.write_err("temporary file missing")),
         }
     }
+
+    /// Attaches a file to the log (an MCAP attachment record, listed by
+    /// Foxglove's attachments panel): `name` (e.g. `"robots/arm7.urdf"`),
+    /// `media_type` (e.g. `"application/xml"`) and the file's bytes, with
+    /// log and creation time 0.
+    pub fn attach(&mut self, name: &str, media_type: &str, bytes: &[u8]) -> Result<(), LogError> {
+        let attachment = mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: name.to_string(),
+            media_type: media_type.to_string(),
+            data: std::borrow::Cow::Borrowed(bytes),
+        };
+        let result = self.writer_mut()?.attach(&attachment);
+        result.map_err(|e| self.write_err(with_causes(&e)))
+    }
 }
 
 impl Drop for RunLog {
@@ -352,6 +524,84 @@ impl Drop for RunLog {
     }
 }
 
+/// An error and its causes on one line (an MCAP I/O error says "I/O error
+/// from writing", its cause e.g. "No space left on device").
+fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(": ");
+        text.push_str(&c.to_string());
+        cause = c.source();
+    }
+    text
+}
+
+/// The entries of the metadata record [`METADATA_NAME`] of a log created now
+/// by this process.
+fn run_metadata(config_json: &Value, program_version: &str) -> BTreeMap<String, String> {
+    let command_line: Vec<String> = std::env::args_os()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect();
+    BTreeMap::from([
+        (METADATA_CONFIG_KEY.to_string(), config_json.to_string()),
+        (
+            METADATA_VERSION_KEY.to_string(),
+            program_version.to_string(),
+        ),
+        (
+            METADATA_REVISION_KEY.to_string(),
+            PROGRAM_REVISION.to_string(),
+        ),
+        (
+            METADATA_COMMAND_LINE_KEY.to_string(),
+            Value::from(command_line).to_string(),
+        ),
+        (
+            METADATA_START_TIME_KEY.to_string(),
+            utc_rfc3339(SystemTime::now()),
+        ),
+        (
+            METADATA_THREADS_KEY.to_string(),
+            rayon::current_num_threads().to_string(),
+        ),
+    ])
+}
+
+/// `time` in UTC as RFC 3339 with whole seconds, e.g.
+/// `2026-05-01T12:34:56Z` (times before 1970 give the epoch).
+///
+/// Written by hand (Howard Hinnant's `civil_from_days`) rather than with a
+/// date crate: this is the only date the program formats.
+pub fn utc_rfc3339(time: SystemTime) -> String {
+    let secs = time.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let days = secs / 86_400;
+    let rem = secs % 86_400;
+    let (year, month, day) = civil_from_days(days);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+/// The proleptic Gregorian (year, month, day) of `days` after 1970-01-01
+/// (<https://howardhinnant.github.io/date_algorithms.html#civil_from_days>,
+/// for days ≥ 0).
+fn civil_from_days(days: u64) -> (u64, u64, u64) {
+    let z = days + 719_468;
+    let era = z / 146_097;
+    let doe = z - era * 146_097; // [0, 146096]
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365; // [0, 399]
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100); // [0, 365]
+    let mp = (5 * doy + 2) / 153; // [0, 11], March-based
+    let day = doy - (153 * mp + 2) / 5 + 1; // [1, 31]
+    let month = if mp < 10 { mp + 3 } else { mp - 9 }; // [1, 12]
+    let year = yoe + era * 400 + u64::from(month <= 2);
+    (year, month, day)
+}
+
 /// The topic `suffix` of run `run` (`""` → `suffix` itself).
 fn run_topic(run: &str, suffix: &str) -> String {
     let run = run.trim_matches('/');
@@ -359,5 +609,111 @@ fn run_topic(run: &str, suffix: &str) -> String {
         suffix.to_string()
     } else {
         format!("/{run}{suffix}")
+    }
+}
+
+#[cfg(test)]
+mod metadata_tests {
+    use std::time::Duration;
+
+    use super::*;
+
+    #[test]
+    fn utc_rfc3339_formats_known_instants() {
+        let at = |s: u64| utc_rfc3339(UNIX_EPOCH + Duration::from_secs(s));
+        assert_eq!(at(0), "1970-01-01T00:00:00Z");
+        assert_eq!(at(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(at(951_868_799), "2000-02-29T23:59:59Z");
+        assert_eq!(at(1_709_210_096), "2024-02-29T12:34:56Z");
+        assert_eq!(at(4_102_444_800), "2100-01-01T00:00:00Z");
+        assert_eq!(at(4_107_542_399), "2100-02-28T23:59:59Z");
+        assert_eq!(at(4_107_542_400), "2100-03-01T00:00:00Z");
+        assert_eq!(
+            utc_rfc3339(UNIX_EPOCH - Duration::from_secs(5)),
+            "1970-01-01T00:00:00Z"
+        );
+    }
+}
+
+#[cfg(test)]
+mod clock_tests {
+    use super::super::channels::NS_PER_S;
+    use super::*;
+
+    fn movement(n: usize, dt: f64) -> TrajectoryRecord {
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+        TrajectoryRecord {
+            q: t.clone(),
+            qd: vec![0.0; n],
+            qdd: vec![0.0; n],
+            t,
+        }
+    }
+
+    /// (topic, log time) of every message in file order.
+    fn times(path: &Path) -> Vec<(String, u64)> {
+        let bytes = std::fs::read(path).unwrap();
+        mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| {
+                let m = m.unwrap();
+                (m.channel.topic.clone(), m.log_time)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn movements_follow_the_learning_records_in_time_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("clocks.mcap");
+        let mut log = RunLog::create(&path, &serde_json::json!({}), "v").unwrap();
+        log.log_rollout_returns_in("a", 0, &[1.0]).unwrap();
+        log.log_rollout_returns_in("a", 3, &[1.0]).unwrap();
+        let (slow, fast) = (movement(3, 0.5), movement(4, 0.25));
+        log.log_trajectories_in(&[("a", &slow), ("b", &fast)])
+            .unwrap();
+        log.log_joint_state(&JointStateRecord {
+            t: 1.5,
+            positions: vec![0.0],
+        })
+        .unwrap();
+        assert_eq!(log.movement_start_ns(), 5 * NS_PER_S);
+        log.finish().unwrap();
+        let t = times(&path);
+        let s = NS_PER_S;
+        let ms = s / 1000;
+        assert_eq!(
+            t.iter().map(|m| m.1).collect::<Vec<_>>(),
+            [
+                0,
+                3 * s,
+                5 * s,
+                5 * s,
+                5 * s + 250 * ms,
+                5 * s + 500 * ms,
+                5 * s + 500 * ms,
+                5 * s + 750 * ms,
+                6 * s,
+                6 * s + 500 * ms,
+            ]
+        );
+        assert_eq!(t[2].0, "/a/trajectory", "ties in the order given");
+        assert_eq!(t[9].0, "/joint_states");
+        let contents = super::super::read_log(&path).unwrap();
+        assert_eq!(contents.run("a").unwrap().trajectory.as_ref(), Some(&slow));
+        assert_eq!(contents.run("b").unwrap().trajectory.as_ref(), Some(&fast));
+    }
+
+    #[test]
+    fn the_movement_clock_can_be_fixed_up_front() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut log =
+            RunLog::create(dir.path().join("x.mcap"), &serde_json::json!({}), "v").unwrap();
+        log.set_movement_start_after(9);
+        log.log_rollout_returns(0, &[1.0]).unwrap();
+        assert_eq!(log.movement_time_ns(0.5), 11 * NS_PER_S + NS_PER_S / 2);
+        let mut empty =
+            RunLog::create(dir.path().join("y.mcap"), &serde_json::json!({}), "v").unwrap();
+        assert_eq!(empty.movement_start_ns(), 0, "no learning: from 0");
     }
 }

@@ -23,7 +23,7 @@ use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 use super::figures::{learning_curves, movement_plot, xy_plot};
 use super::series::{Axes, MovementSeries, Panel, Series};
 use crate::constants::DIVERGED_GAP;
-use crate::log::{LogContents, RunContents, TrajectoryRecord, read_log};
+use crate::log::{IterationRecord, LogContents, RunContents, TrajectoryRecord, read_log};
 use crate::util::quantile;
 
 /// Reads the log `file` and writes its figures into `out` (created if
@@ -234,25 +234,52 @@ fn compare_figures(
 /// Median and inter-quartile band over seeds at every update; updates after a
 /// run diverged count as +∞.
 fn median_series(name: &str, runs: &[&CompareRun<'_>]) -> Series {
-    // Rollouts of every update, from the longest run.
-    let mut x: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
-    let n_iter = runs
+    let runs: Vec<(&[IterationRecord], bool)> = runs
         .iter()
-        .map(|r| r.run.iterations.len())
-        .max()
-        .unwrap_or(0);
-    let longest = runs
-        .iter()
-        .find(|r| r.run.iterations.len() == n_iter)
-        .map(|r| &r.run.iterations);
-    let Some(longest) = longest else {
-        return Series::new(name, Vec::new(), Vec::new());
+        .map(|r| (r.run.iterations.as_slice(), r.diverged))
+        .collect();
+    let points = gap_quartiles(&runs);
+    let xs = points.iter().map(|p| p.rollouts as f64).collect();
+    let med = points.iter().map(|p| p.median).collect();
+    let lo = points.iter().map(|p| p.q25).collect();
+    let hi = points.iter().map(|p| p.q75).collect();
+    Series::new(name, xs, med).with_band(lo, hi)
+}
+
+/// One point of a median learning curve over seeds (Fig. 4; also the
+/// `/median/...` channels of a compare log).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GapQuartiles {
+    /// Update index (iteration) of the point.
+    pub iteration: u64,
+    /// Rollouts used by then (of the longest run).
+    pub rollouts: u64,
+    /// Lower quartile of the gap.
+    pub q25: f64,
+    /// Median of the gap.
+    pub median: f64,
+    /// Upper quartile of the gap.
+    pub q75: f64,
+    /// Runs that count as +∞ at this point (diverged, or ended before it).
+    pub failed: usize,
+}
+
+/// Median and quartiles of the normalised gap over runs `(iterations,
+/// diverged)` at every update of the longest run, in rollout order. A run
+/// counts as +∞ where it has no record, at its last record if it diverged,
+/// and where its gap is NaN.
+pub fn gap_quartiles(runs: &[(&[IterationRecord], bool)]) -> Vec<GapQuartiles> {
+    let n_iter = runs.iter().map(|r| r.0.len()).max().unwrap_or(0);
+    let Some(longest) = runs.iter().find(|r| r.0.len() == n_iter).map(|r| r.0) else {
+        return Vec::new();
     };
+    // Rollouts of every update, from the longest run.
+    let mut x: BTreeMap<u64, (u64, Vec<f64>)> = BTreeMap::new();
     for (i, rec) in longest.iter().enumerate() {
         let vals: Vec<f64> = runs
             .iter()
-            .map(|r| match r.run.iterations.get(i) {
-                Some(it) if !(r.diverged && i + 1 == r.run.iterations.len()) => {
+            .map(|&(iterations, diverged)| match iterations.get(i) {
+                Some(it) if !(diverged && i + 1 == iterations.len()) => {
                     if it.gap.is_nan() {
                         f64::INFINITY
                     } else {
@@ -262,17 +289,21 @@ fn median_series(name: &str, runs: &[&CompareRun<'_>]) -> Series {
                 _ => f64::INFINITY,
             })
             .collect();
-        x.insert(rec.rollouts, vals);
+        x.insert(rec.rollouts, (i as u64, vals));
     }
-    let (mut xs, mut med, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for (rollouts, mut v) in x {
-        v.sort_by(f64::total_cmp);
-        xs.push(rollouts as f64);
-        med.push(quantile(&v, 0.5));
-        lo.push(quantile(&v, 0.25));
-        hi.push(quantile(&v, 0.75));
-    }
-    Series::new(name, xs, med).with_band(lo, hi)
+    x.into_iter()
+        .map(|(rollouts, (iteration, mut v))| {
+            v.sort_by(f64::total_cmp);
+            GapQuartiles {
+                iteration,
+                rollouts,
+                q25: quantile(&v, 0.25),
+                median: quantile(&v, 0.5),
+                q75: quantile(&v, 0.75),
+                failed: v.iter().filter(|g| g.is_infinite()).count(),
+            }
+        })
+        .collect()
 }
 
 fn movement_series(name: &str, tr: &TrajectoryRecord) -> MovementSeries {

@@ -25,7 +25,7 @@ mod recording;
 mod sim;
 mod trajectory;
 
-pub use ballistics::ballistic_landing_x;
+pub use ballistics::{FlightPoint, ballistic_flight, ballistic_landing_time, ballistic_landing_x};
 pub use config::{BallParams, ControllerGains, MAX_PHYSICS_DT, TballConfig};
 pub use demo::{DemoParams, SwingDesign, demonstration_swing};
 pub use error::TballError;
@@ -45,6 +45,46 @@ pub const ARM7_URDF: &str = include_str!("../../../../robots/arm7.urdf");
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn recording_covers_the_episode_the_tree_and_the_flight() {
+        let sim = TballSim::from_urdf_str(ARM7_URDF, TballConfig::default()).unwrap();
+        let demo = demonstration_swing(&sim);
+        let options = EpisodeOptions {
+            record: true,
+            ..Default::default()
+        };
+        let ep = sim.episode_with(&demo, &options).unwrap();
+        let rec = ep.recording.as_ref().unwrap();
+        let cfg = sim.config();
+        let end = *rec.times.last().unwrap();
+        assert!(
+            (end - cfg.episode_duration).abs() < 1e-9,
+            "frames end at {end}"
+        );
+        assert_eq!(rec.joint_names, sim.joint_names());
+        assert_eq!(rec.joint_velocities.len(), rec.times.len());
+        assert_eq!(rec.desired_velocities.len(), rec.times.len());
+        let parent = |link: &str| {
+            let k = rec.link_names.iter().position(|n| n == link).unwrap();
+            rec.link_parents[k].clone()
+        };
+        assert_eq!(parent("base_link"), None);
+        assert_eq!(parent("shoulder_yaw_link").as_deref(), Some("base_link"));
+        assert_eq!(parent("bat_link").as_deref(), Some("hand_link"));
+        assert!(ep.hit);
+        let first = rec.flight.first().unwrap();
+        let last = rec.flight.last().unwrap();
+        assert_eq!(Some(first.t), ep.release_time);
+        assert_eq!(Some(first.position), ep.release_position);
+        assert_eq!(last.position[2], cfg.ground_z);
+        assert!((last.position[0] - cfg.tee_position[0] - ep.distance).abs() < 1e-12);
+        // Same distance as an episode that stops at the release.
+        let short = sim.episode(&demo, false).unwrap();
+        assert_eq!(short.distance, ep.distance);
+        assert_eq!(sim.urdf(), ARM7_URDF);
+        assert!(sim.urdf_path().is_none());
+    }
 
     #[test]
     fn sim_is_send_and_sync() {

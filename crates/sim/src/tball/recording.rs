@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::NUM_JOINTS;
+use super::ballistics::FlightPoint;
 
 /// A rigid pose in the world frame: translation (m) and unit quaternion (x, y, z, w).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -65,21 +66,42 @@ pub struct ShapeInfo {
     pub local_pose: Pose,
 }
 
-/// Poses of everything at every policy step (every `policy_dt`) of an episode.
+/// Poses of everything at every policy step (every `policy_dt`) of an episode, and the
+/// ball's ballistic flight after the hit.
+///
+/// A recorded episode runs the whole swing (wind-up, hit, follow-through: `episode_duration`),
+/// whatever [`super::EpisodeOptions::stop_after_release`] says, so the frames cover
+/// `0..=episode_duration`. [`Recording::flight`] continues the ball from the instant its
+/// velocity was measured until it lands, along the parabola from which the episode's
+/// distance p_x is computed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Recording {
     /// Time of each frame (s).
     pub times: Vec<f64>,
     /// Names of the links, in the order of the inner vectors of `link_poses`.
     pub link_names: Vec<String>,
+    /// Per link (order of `link_names`): the parent link of the URDF joint whose child it is,
+    /// `None` for the root link (fixed in the world).
+    pub link_parents: Vec<Option<String>>,
+    /// Names of the actuated joints (URDF joint names), in the order of the joint arrays.
+    pub joint_names: Vec<String>,
     /// Per frame, per link: world pose of the link frame.
     pub link_poses: Vec<Vec<Pose>>,
-    /// Per frame: world pose of the ball.
+    /// Per frame: world pose of the ball (simulated, also after the release).
     pub ball: Vec<Pose>,
     /// Per frame: measured joint positions (rad).
     pub joint_positions: Vec<[f64; NUM_JOINTS]>,
+    /// Per frame: measured joint velocities (rad/s).
+    pub joint_velocities: Vec<[f64; NUM_JOINTS]>,
     /// Per frame: desired joint positions (rad).
     pub desired_positions: Vec<[f64; NUM_JOINTS]>,
+    /// Per frame: desired joint velocities (rad/s).
+    pub desired_velocities: Vec<[f64; NUM_JOINTS]>,
+    /// The ball's ballistic flight ([`super::ballistic_flight`]): from the release (the
+    /// instant of [`super::Episode::release_time`], where the velocity was measured) at every
+    /// multiple of `policy_dt` until the landing point (`z = ground_z`,
+    /// `x = tee x + ` [`super::Episode::distance`]). Empty if the ball was not hit.
+    pub flight: Vec<FlightPoint>,
     /// Every drawable primitive of the scene.
     pub shapes: Vec<ShapeInfo>,
 }

@@ -1,6 +1,6 @@
 //! The rapier world: the arm as a multibody, the ball, the tee; one episode per call.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot, urdf_rs};
@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 use super::demo::{DemoParams, SwingDesign};
 use super::kinematics::ArmModel;
 use super::recording::{Pose as RecPose, Recording, ShapeInfo, ShapeKind};
-use super::{JointTrajectory, NUM_JOINTS, TballConfig, TballError, ballistic_landing_x};
+use super::{
+    JointTrajectory, NUM_JOINTS, TballConfig, TballError, ballistic_flight, ballistic_landing_x,
+};
 
 const GROUP_ARM: Group = Group::GROUP_1;
 const GROUP_BALL: Group = Group::GROUP_2;
@@ -18,9 +20,13 @@ const GROUP_TEE: Group = Group::GROUP_3;
 /// Options of [`TballSim::episode_with`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeOptions {
-    /// Record poses at every policy step.
+    /// Record poses at every policy step. A recorded episode always runs the whole swing
+    /// (`stop_after_release` is ignored) and records the ball's ballistic flight until it
+    /// lands ([`Recording::flight`]).
     pub record: bool,
-    /// Stop as soon as the ball's velocity has been measured (after the hit). Default true.
+    /// Stop as soon as the ball's velocity has been measured (after the hit), unless
+    /// `record`. Default true. The result (hit, velocity, distance) is the same either way;
+    /// only the tracking statistics cover less of the swing.
     pub stop_after_release: bool,
     /// Keep simulating after the swing until the ball reaches the ground (or
     /// `max_flight_time` passes) and report the simulated landing point. Default false.
@@ -128,6 +134,9 @@ pub struct TballSim {
     parent_bodies: [RigidBodyHandle; NUM_JOINTS],
     local_axes: [Vector; NUM_JOINTS],
     link_names: Vec<String>,
+    link_parents: Vec<Option<String>>,
+    urdf: String,
+    urdf_path: Option<PathBuf>,
     link_bodies: Vec<RigidBodyHandle>,
     arm_colliders: Vec<(ColliderHandle, usize)>,
     bat_link_index: usize,
@@ -173,7 +182,9 @@ impl TballSim {
             path: path.display().to_string(),
             source,
         })?;
-        Self::from_urdf_str(&text, config)
+        let mut sim = Self::from_urdf_str(&text, config)?;
+        sim.urdf_path = Some(path.to_path_buf());
+        Ok(sim)
     }
 
     /// Builds the simulation from URDF text.
@@ -231,6 +242,16 @@ impl TballSim {
             .links
             .iter()
             .map(|l| robot.links[l.urdf_link_index].name.clone())
+            .collect();
+        let link_parents: Vec<Option<String>> = link_names
+            .iter()
+            .map(|name| {
+                robot
+                    .joints
+                    .iter()
+                    .find(|j| j.child.link == *name)
+                    .map(|j| j.parent.link.clone())
+            })
             .collect();
         let joint_names: Vec<String> = urdf_robot
             .joints
@@ -405,6 +426,9 @@ impl TballSim {
             parent_bodies,
             local_axes,
             link_names,
+            link_parents,
+            urdf: urdf.to_string(),
+            urdf_path: None,
             link_bodies,
             arm_colliders,
             bat_link_index,
@@ -453,6 +477,22 @@ impl TballSim {
     /// Names of all links (as in [`Recording::link_names`]).
     pub fn link_names(&self) -> &[String] {
         &self.link_names
+    }
+
+    /// Per link (order of [`TballSim::link_names`]): the parent link in the URDF tree
+    /// (`None` for the root).
+    pub fn link_parents(&self) -> &[Option<String>] {
+        &self.link_parents
+    }
+
+    /// The URDF text the simulation was built from.
+    pub fn urdf(&self) -> &str {
+        &self.urdf
+    }
+
+    /// The URDF file, if built by [`TballSim::from_urdf_file`].
+    pub fn urdf_path(&self) -> Option<&Path> {
+        self.urdf_path.as_deref()
     }
 
     /// Drawable primitives of the scene.
@@ -513,10 +553,15 @@ impl TballSim {
         let mut recording = options.record.then(|| Recording {
             times: Vec::new(),
             link_names: self.link_names.clone(),
+            link_parents: self.link_parents.clone(),
+            joint_names: self.model.joint_names.clone(),
             link_poses: Vec::new(),
             ball: Vec::new(),
             joint_positions: Vec::new(),
+            joint_velocities: Vec::new(),
             desired_positions: Vec::new(),
+            desired_velocities: Vec::new(),
+            flight: Vec::new(),
             shapes: self.shapes.clone(),
         });
 
@@ -551,7 +596,7 @@ impl TballSim {
                 && step % substeps == 0
                 && in_swing
             {
-                self.record_frame(&world, rec, t, q, d.q);
+                self.record_frame(&world, rec, t, (q, qd), (d.q, d.qd));
             }
 
             // Controller.
@@ -639,14 +684,19 @@ impl TballSim {
                 if done_swing && contact.is_none() {
                     break;
                 }
-            } else if (options.stop_after_release && release.is_some()) || done_swing {
+            } else if (options.stop_after_release && !options.record && release.is_some())
+                || done_swing
+            {
                 break;
             }
         }
         if let Some(rec) = recording.as_mut() {
-            let (q, _) = self.joint_state(&world);
+            let state = self.joint_state(&world);
             let d = desired.sample(steps_done as f64 * dt);
-            self.record_frame(&world, rec, steps_done as f64 * dt, q, d.q);
+            self.record_frame(&world, rec, steps_done as f64 * dt, state, (d.q, d.qd));
+            if let Some((t, p, v)) = &release {
+                rec.flight = ballistic_flight(*p, *v, cfg.gravity, cfg.ground_z, *t, cfg.policy_dt);
+            }
         }
 
         let n = err_count.max(1) as f64;
@@ -727,8 +777,8 @@ impl TballSim {
         world: &PhysicsWorld,
         rec: &mut Recording,
         t: f64,
-        q: [f64; NUM_JOINTS],
-        qd: [f64; NUM_JOINTS],
+        measured: ([f64; NUM_JOINTS], [f64; NUM_JOINTS]),
+        desired: ([f64; NUM_JOINTS], [f64; NUM_JOINTS]),
     ) {
         rec.times.push(t);
         rec.link_poses.push(
@@ -740,7 +790,9 @@ impl TballSim {
         rec.ball.push(RecPose::from_rapier(
             world.bodies[self.ball_body].position(),
         ));
-        rec.joint_positions.push(q);
-        rec.desired_positions.push(qd);
+        rec.joint_positions.push(measured.0);
+        rec.joint_velocities.push(measured.1);
+        rec.desired_positions.push(desired.0);
+        rec.desired_velocities.push(desired.1);
     }
 }

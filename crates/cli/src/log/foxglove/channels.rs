@@ -1,8 +1,9 @@
-//! Foxglove channels of a run log: adding a `foxglove.FrameTransforms` or
-//! `foxglove.SceneUpdate` channel and writing its messages at their time
-//! stamps.
+//! Foxglove channels of a run log: adding a `foxglove.FrameTransforms`,
+//! `foxglove.SceneUpdate` or `foxglove.JointStates` channel and writing its
+//! messages at their time stamps.
 
 use super::geometry::FrameTransforms;
+use super::joints::JointStates;
 use super::scene::SceneUpdate;
 use crate::log::channels::ChannelId;
 use crate::log::error::LogError;
@@ -16,6 +17,20 @@ pub fn add_frame_transforms_channel(log: &mut RunLog, topic: &str) -> Result<Cha
 /// Adds a `foxglove.SceneUpdate` channel on `topic` (e.g. `"/scene"`).
 pub fn add_scene_update_channel(log: &mut RunLog, topic: &str) -> Result<ChannelId, LogError> {
     log.add_channel_for::<SceneUpdate>(topic)
+}
+
+/// Adds a `foxglove.JointStates` channel on `topic` (e.g. `"/joint_states"`).
+pub fn add_joint_states_channel(log: &mut RunLog, topic: &str) -> Result<ChannelId, LogError> {
+    log.add_channel_for::<JointStates>(topic)
+}
+
+/// Writes `states` on `channel`, logged at its timestamp.
+pub fn write_joint_states(
+    log: &mut RunLog,
+    channel: ChannelId,
+    states: &JointStates,
+) -> Result<(), LogError> {
+    log.write(channel, states.timestamp.as_nanos(), states)
 }
 
 /// Writes `transforms` on `channel`, logged at the earliest transform's

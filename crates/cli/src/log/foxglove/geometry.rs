@@ -1,8 +1,22 @@
 //! Foxglove geometry messages: time stamps and durations, vectors,
 //! quaternions, poses, colours, and the frame transforms
 //! (`foxglove.FrameTransform`, `foxglove.FrameTransforms`).
+//!
+//! # Numbers on the wire
+//!
+//! The geometry of the scene comes from single-precision physics (rapier's `f32`), so the
+//! coordinates, quaternions, colours and primitive sizes are held as `f64` but written as
+//! the nearest `f32` in its shortest decimal form (serde_json's `ryu` for `f32`): a height
+//! of `1.1f32` is written `1.1`, not `1.100000023841858`. They are still JSON numbers, as the
+//! official schemas require; read back as `f64` they give the short decimal (`1.1`).
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Serialize, Serializer};
+
+/// Serializes `v` as the nearest `f32`, in its shortest decimal form (non-finite → `null`,
+/// serde_json's behaviour). For the `f64` fields of the scene messages.
+pub(crate) fn ser_f32<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f32(*v as f32)
+}
 
 /// A time stamp `{sec, nsec}` (Foxglove `time`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
@@ -55,10 +69,13 @@ pub struct Duration {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Vector3 {
     /// x.
+    #[serde(serialize_with = "ser_f32")]
     pub x: f64,
     /// y.
+    #[serde(serialize_with = "ser_f32")]
     pub y: f64,
     /// z.
+    #[serde(serialize_with = "ser_f32")]
     pub z: f64,
 }
 
@@ -76,12 +93,16 @@ pub type Point3 = Vector3;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Quaternion {
     /// x.
+    #[serde(serialize_with = "ser_f32")]
     pub x: f64,
     /// y.
+    #[serde(serialize_with = "ser_f32")]
     pub y: f64,
     /// z.
+    #[serde(serialize_with = "ser_f32")]
     pub z: f64,
     /// w (scalar part).
+    #[serde(serialize_with = "ser_f32")]
     pub w: f64,
 }
 
@@ -125,6 +146,39 @@ impl std::ops::Mul for Quaternion {
     }
 }
 
+impl Quaternion {
+    /// The conjugate (the inverse of a unit quaternion).
+    pub const fn conjugate(self) -> Self {
+        Quaternion {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+            w: self.w,
+        }
+    }
+
+    /// `v` rotated by this (unit) quaternion, `q v q*`.
+    pub fn rotate(self, v: Vector3) -> Vector3 {
+        // t = 2 (q_v × v); v' = v + w t + q_v × t.
+        let cross = |a: Vector3, b: Vector3| {
+            Vector3::new(
+                a.y * b.z - a.z * b.y,
+                a.z * b.x - a.x * b.z,
+                a.x * b.y - a.y * b.x,
+            )
+        };
+        let qv = Vector3::new(self.x, self.y, self.z);
+        let c = cross(qv, v);
+        let t = Vector3::new(2.0 * c.x, 2.0 * c.y, 2.0 * c.z);
+        let u = cross(qv, t);
+        Vector3::new(
+            v.x + self.w * t.x + u.x,
+            v.y + self.w * t.y + u.y,
+            v.z + self.w * t.z + u.z,
+        )
+    }
+}
+
 impl Default for Quaternion {
     fn default() -> Self {
         Self::IDENTITY
@@ -154,18 +208,48 @@ impl Pose {
         position: Vector3::new(0.0, 0.0, 0.0),
         orientation: Quaternion::IDENTITY,
     };
+
+    /// The inverse transform (orientation a unit quaternion): `T⁻¹` with `T⁻¹ · T = I`.
+    pub fn inverse(self) -> Pose {
+        let r = self.orientation.conjugate();
+        let p = r.rotate(self.position);
+        Pose::new(Vector3::new(-p.x, -p.y, -p.z), r)
+    }
+}
+
+impl std::ops::Mul for Pose {
+    type Output = Pose;
+
+    /// Composition `self · o`: the pose `o`, given in the frame `self`, expressed in
+    /// `self`'s parent frame. E.g. `parent.inverse() * child` is the child's pose relative to
+    /// its parent when both are world poses.
+    fn mul(self, o: Pose) -> Pose {
+        let p = self.orientation.rotate(o.position);
+        Pose::new(
+            Vector3::new(
+                self.position.x + p.x,
+                self.position.y + p.y,
+                self.position.z + p.z,
+            ),
+            self.orientation * o.orientation,
+        )
+    }
 }
 
 /// An RGBA colour, components in 0..=1 (`foxglove.Color`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Color {
     /// Red.
+    #[serde(serialize_with = "ser_f32")]
     pub r: f64,
     /// Green.
+    #[serde(serialize_with = "ser_f32")]
     pub g: f64,
     /// Blue.
+    #[serde(serialize_with = "ser_f32")]
     pub b: f64,
     /// Alpha (1 = opaque).
+    #[serde(serialize_with = "ser_f32")]
     pub a: f64,
 }
 

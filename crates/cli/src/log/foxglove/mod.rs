@@ -2,17 +2,20 @@
 //!
 //! Serde structs whose JSON matches the official Foxglove schemas
 //! (<https://github.com/foxglove/foxglove-sdk/tree/main/schemas/jsonschema>)
-//! `foxglove.FrameTransform`, `foxglove.FrameTransforms` and
-//! `foxglove.SceneUpdate`, with JSON schemas under those exact names (Foxglove's
-//! 3D panel recognises the messages by schema name). The schemas are written
-//! here from the official field lists; optional fields we never send
-//! (`message_id`, `lineage`, models' data) are left out.
+//! `foxglove.FrameTransform`, `foxglove.FrameTransforms`,
+//! `foxglove.SceneUpdate`, `foxglove.JointState` and `foxglove.JointStates`,
+//! logged under those exact names with the official schemas ([`schemas`];
+//! Foxglove's panels recognise the messages by schema name). Optional fields
+//! we never send (`message_id`, `lineage`, models' data) are left out.
+//! Geometry from the single-precision physics is written as shortest `f32`
+//! decimals (see [`geometry`]).
 //!
-//! A typical scene: one [`FrameTransforms`] per time step with the chain
-//! `world → link1 → … → link7` (and `world → ball`), and a [`SceneUpdate`]
-//! logged once at time 0 with one `frame_locked` [`SceneEntity`] per link
-//! (a cylinder or cube in the link's frame) and the ball (a sphere), so the
-//! primitives follow their frames as the transforms play back.
+//! A typical scene ([`swing`]): one [`FrameTransforms`] per time step with the
+//! URDF tree `world → base_link → shoulder_yaw_link → … → bat_link` (each link
+//! relative to its parent link, and `world → ball`), a [`SceneUpdate`] at the
+//! start with one `frame_locked` [`SceneEntity`] per collision shape (in its
+//! link's frame) and the ball (a sphere), so the primitives follow their
+//! frames as the transforms play back, and [`JointStates`] per time step.
 //!
 //! # Example
 //!
@@ -37,14 +40,17 @@
 //! * [`geometry`]: time stamps, vectors, quaternions, poses, colours and
 //!   frame transforms;
 //! * [`scene`]: scene entities and their primitives, scene updates;
+//! * [`joints`]: joint states;
 //! * [`schemas`]: the JSON schemas of the messages, under the official
 //!   names;
-//! * [`swing`]: a recorded T-ball swing written as such a scene;
+//! * [`swing`]: a recorded T-ball swing written as such a scene (several
+//!   swings as consecutive time ranges on the same topics);
 //! * [`channels`]: adding the channels of these messages to a run log and
 //!   writing them.
 
 pub mod channels;
 pub mod geometry;
+pub mod joints;
 pub mod scene;
 pub mod schemas;
 pub mod swing;
@@ -53,14 +59,15 @@ pub mod swing;
 mod tests;
 
 pub use channels::{
-    add_frame_transforms_channel, add_scene_update_channel, write_frame_transforms,
-    write_scene_update,
+    add_frame_transforms_channel, add_joint_states_channel, add_scene_update_channel,
+    write_frame_transforms, write_joint_states, write_scene_update,
 };
 pub use geometry::{
     Color, Duration, FrameTransform, FrameTransforms, Point3, Pose, Quaternion, Timestamp, Vector3,
 };
+pub use joints::{JointState, JointStates};
 pub use scene::{
     ArrowPrimitive, CubePrimitive, CylinderPrimitive, DeletionType, KeyValuePair, LinePrimitive,
     LineType, SceneEntity, SceneEntityDeletion, SceneUpdate, SpherePrimitive, TextPrimitive,
 };
-pub use swing::write_swing_scene;
+pub use swing::{SwingScene, write_swing_scene};

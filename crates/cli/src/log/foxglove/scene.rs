@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use super::geometry::{Color, Duration, Point3, Pose, Timestamp, Vector3};
+use super::geometry::{Color, Duration, Point3, Pose, Timestamp, Vector3, ser_f32};
 
 /// A box (`foxglove.CubePrimitive`), `pose` at its centre.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -36,8 +36,10 @@ pub struct CylinderPrimitive {
     /// Size of the bounding box (x, y diameters, z length), m.
     pub size: Vector3,
     /// 0..=1, bottom face diameter relative to the box.
+    #[serde(serialize_with = "ser_f32")]
     pub bottom_scale: f64,
     /// 0..=1, top face diameter relative to the box.
+    #[serde(serialize_with = "ser_f32")]
     pub top_scale: f64,
     /// Colour.
     pub color: Color,
@@ -49,12 +51,16 @@ pub struct ArrowPrimitive {
     /// Tail position and orientation.
     pub pose: Pose,
     /// Shaft length, m.
+    #[serde(serialize_with = "ser_f32")]
     pub shaft_length: f64,
     /// Shaft diameter, m.
+    #[serde(serialize_with = "ser_f32")]
     pub shaft_diameter: f64,
     /// Head length, m.
+    #[serde(serialize_with = "ser_f32")]
     pub head_length: f64,
     /// Head diameter, m.
+    #[serde(serialize_with = "ser_f32")]
     pub head_diameter: f64,
     /// Colour.
     pub color: Color,
@@ -102,6 +108,7 @@ pub struct LinePrimitive {
     /// Origin of the points.
     pub pose: Pose,
     /// Line thickness (m, or pixels if `scale_invariant`).
+    #[serde(serialize_with = "ser_f32")]
     pub thickness: f64,
     /// Thickness in screen pixels rather than metres.
     pub scale_invariant: bool,
@@ -123,6 +130,7 @@ pub struct TextPrimitive {
     /// Always face the camera.
     pub billboard: bool,
     /// Font size (m, or pixels if `scale_invariant`).
+    #[serde(serialize_with = "ser_f32")]
     pub font_size: f64,
     /// Size in screen pixels rather than metres.
     pub scale_invariant: bool,

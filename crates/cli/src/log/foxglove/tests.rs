@@ -228,3 +228,102 @@ fn scene_and_transforms_are_logged_with_foxglove_schemas() {
     // The scene is logged at its earliest timestamp (the ball, 0.25 s).
     assert_eq!(seen[4], ("foxglove.SceneUpdate".to_string(), 250_000_000));
 }
+
+#[test]
+fn geometry_is_written_as_shortest_f32() {
+    let v = Vector3::new(0.0, f64::from(1.1f32), 0.3);
+    assert_eq!(
+        serde_json::to_string(&v).unwrap(),
+        r#"{"x":0.0,"y":1.1,"z":0.3}"#
+    );
+    let q = Quaternion::from_axis_angle(Vector3::new(0.0, 0.0, 1.0), 1.0);
+    let text = serde_json::to_string(&q).unwrap();
+    let back: Quaternion = serde_json::from_str(&text).unwrap();
+    // Read back: the short decimal of the f32.
+    assert_eq!(back.z, (q.z as f32).to_string().parse::<f64>().unwrap());
+    assert!(text.len() < 70, "{text}");
+}
+
+#[test]
+fn joint_states_match_the_official_schema() {
+    let names = vec!["shoulder_yaw".to_string(), "elbow_flexion".to_string()];
+    let js = JointStates::from_slices(
+        Timestamp::from_secs_f64(3.25),
+        &names,
+        &[f64::from(0.3f32), 0.1],
+        &[-1.5, 0.123_456_789_012_345],
+    );
+    let text = serde_json::to_string(&js).unwrap();
+    assert_eq!(
+        text,
+        r#"{"timestamp":{"sec":3,"nsec":250000000},"joints":[{"name":"shoulder_yaw","position":0.3,"velocity":-1.5},{"name":"elbow_flexion","position":0.1,"velocity":0.123456789012345}]}"#
+    );
+    let v: Value = serde_json::from_str(&text).unwrap();
+    check_against_schema(&v, &JointStates::json_schema(), "JointStates");
+    assert_eq!(JointStates::json_schema()["title"], "foxglove.JointStates");
+    assert_eq!(JointState::json_schema()["title"], "foxglove.JointState");
+    let back: JointStates = serde_json::from_str(&text).unwrap();
+    assert_eq!(back.joints[1].velocity, Some(0.123_456_789_012_345));
+    let bare: JointState = serde_json::from_str(r#"{"name":"j"}"#).unwrap();
+    assert_eq!(bare.position, None);
+    assert_eq!(serde_json::to_string(&bare).unwrap(), r#"{"name":"j"}"#);
+}
+
+#[test]
+fn relative_poses_compose_back_to_world_poses() {
+    let parent = Pose::new(
+        Vector3::new(0.1, -0.2, 1.1),
+        Quaternion::from_axis_angle(Vector3::new(0.3, 1.0, -0.2), 0.7),
+    );
+    let child = Pose::new(
+        Vector3::new(0.4, 0.5, 0.6),
+        Quaternion::from_axis_angle(Vector3::new(1.0, 0.0, 0.5), -1.2),
+    );
+    let rel = parent.inverse() * child;
+    let again = parent * rel;
+    for (a, b) in [
+        (again.position.x, child.position.x),
+        (again.position.y, child.position.y),
+        (again.position.z, child.position.z),
+        (again.orientation.x, child.orientation.x),
+        (again.orientation.w, child.orientation.w),
+    ] {
+        assert!(approx(a, b), "{a} vs {b}");
+    }
+    let id = parent.inverse() * parent;
+    assert!(approx(id.position.x, 0.0) && approx(id.orientation.w.abs(), 1.0));
+    // A rotation by π/2 about z takes x to y.
+    let r = Quaternion::from_axis_angle(Vector3::new(0.0, 0.0, 1.0), std::f64::consts::FRAC_PI_2);
+    let y = r.rotate(Vector3::new(1.0, 0.0, 0.0));
+    assert!(approx(y.x, 0.0) && approx(y.y, 1.0) && approx(y.z, 0.0));
+}
+
+#[test]
+fn joint_states_are_logged_on_their_channel() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("joints.mcap");
+    let mut log = RunLog::create(&path, &json!({}), "v").unwrap();
+    let ch = add_joint_states_channel(&mut log, "/joint_states").unwrap();
+    let names = vec!["a".to_string()];
+    let js = JointStates::from_slices(Timestamp::from_secs_f64(0.5), &names, &[1.0], &[2.0]);
+    write_joint_states(&mut log, ch, &js).unwrap();
+    log.attach("robots/x.urdf", "application/xml", b"<robot/>")
+        .unwrap();
+    log.finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let msgs: Vec<_> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .collect();
+    assert_eq!(msgs.len(), 1);
+    assert_eq!(msgs[0].log_time, 500_000_000);
+    let schema = msgs[0].channel.schema.as_ref().unwrap();
+    assert_eq!(schema.name, "foxglove.JointStates");
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(summary.attachment_indexes.len(), 1);
+    let a = mcap::read::attachment(&bytes, &summary.attachment_indexes[0]).unwrap();
+    assert_eq!(
+        (a.name.as_str(), a.media_type.as_str(), &a.data[..]),
+        ("robots/x.urdf", "application/xml", &b"<robot/>"[..])
+    );
+}
