@@ -367,6 +367,12 @@ impl LearnSettings {
     }
 }
 
+/// clap parser of an estimator name.
+pub fn parse_estimator(s: &str) -> Result<EstimatorKind, String> {
+    s.parse()
+        .map_err(|e: motorskill_estimators::ParseEstimatorKindError| e.to_string())
+}
+
 /// Parses a policy name for clap.
 pub fn parse_policy(s: &str) -> Result<PolicyKind, String> {
     s.parse()

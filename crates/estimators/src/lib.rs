@@ -172,6 +172,13 @@ impl EstimatorKind {
     }
 }
 
+/// Serialized as its command-line name.
+impl serde::Serialize for EstimatorKind {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
 impl fmt::Display for EstimatorKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())

@@ -25,7 +25,7 @@ use crate::settings::StepKind;
 use crate::util::init_threads;
 
 /// Arguments of `motorskill tball`.
-#[derive(Debug, Args)]
+#[derive(Debug, Args, serde::Serialize)]
 pub struct TballArgs {
     /// Learning rollouts (trials) after imitation.
     #[arg(long, default_value_t = 300, allow_negative_numbers = true)]
@@ -141,6 +141,7 @@ pub fn run(args: &TballArgs) -> Result<()> {
     let base = LearnConfig::default().budget(args.rollouts).seed(args.seed);
     let settings = serde_json::json!({
         "command": "tball",
+        "args": args,
         "settings": {
             "rollouts": args.rollouts, "batch": args.batch, "sigma": args.sigma,
             "step": args.step.name(), "step_size": args.step_size, "seed": args.seed, "seeds": args.seeds,

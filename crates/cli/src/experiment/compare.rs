@@ -520,6 +520,7 @@ fn compare_into(
         .collect();
     let meta = json!({
         "command": "compare",
+        "options": opts,
         "policies": opts.policies,
         "tasks": opts.tasks,
         "estimators": opts.estimators.iter().map(|e| e.name()).collect::<Vec<_>>(),
