@@ -5,24 +5,10 @@ use std::path::Path;
 
 mod common;
 
-use common::{fails_with, files_in, motorskill, succeeds};
+use common::{SMALL_COMPARE, fails_with, files_in, motorskill, succeeds};
 
-/// A small, fast comparison: one panel, two seeds, a short budget.
-const SMALL: &[&str] = &[
-    "compare",
-    "--seeds",
-    "2",
-    "--rollouts",
-    "300",
-    "--tune-seeds",
-    "1",
-    "--tune-rollouts",
-    "200",
-    "--policies",
-    "dmp",
-    "--tasks",
-    "reach",
-];
+/// A small, fast comparison (see [`SMALL_COMPARE`]).
+const SMALL: &[&str] = SMALL_COMPARE;
 
 fn run_small(out: &Path, extra: &[&str]) -> std::process::Output {
     let mut args = SMALL.to_vec();

@@ -6,7 +6,7 @@ use std::path::Path;
 
 mod common;
 
-use common::{fails_with, files_in, json_out, motorskill};
+use common::{fails_with, files_in, interrupted_after, json_out, motorskill};
 
 #[test]
 fn learn_is_identical_for_any_thread_count() {
@@ -203,12 +203,10 @@ fn learn_log_reads_back() {
 #[cfg(unix)]
 #[test]
 fn interrupted_learn_keeps_a_finished_log() {
-    use std::process::{Command as Std, Stdio};
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("long.mcap");
-    let bin = assert_cmd::cargo::cargo_bin("motorskill");
-    let child = Std::new(bin)
-        .args([
+    let out = interrupted_after(
+        &[
             "learn",
             "--estimator",
             "enac-tv",
@@ -217,19 +215,9 @@ fn interrupted_learn_keeps_a_finished_log() {
             "--log",
             log.to_str().unwrap(),
             "--json",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    // SIGINT, as Ctrl-C sends.
-    let status = Std::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
+        ],
+        1500,
+    );
     assert_eq!(
         out.status.code(),
         Some(130),

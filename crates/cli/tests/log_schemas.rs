@@ -14,7 +14,7 @@ use serde_json::Value;
 
 mod common;
 
-use common::succeeds;
+use common::{SMALL_COMPARE, interrupted_after, succeeds};
 
 /// A schema, its messages and its channels' topics, as read from a log.
 struct SchemaUse {
@@ -381,23 +381,9 @@ fn learn_log_follows_foxglove_rules() {
 fn compare_log_follows_foxglove_rules() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("out");
-    succeeds([
-        "compare",
-        "--seeds",
-        "2",
-        "--rollouts",
-        "300",
-        "--tune-seeds",
-        "1",
-        "--tune-rollouts",
-        "200",
-        "--policies",
-        "dmp",
-        "--tasks",
-        "reach",
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
+    let mut args = SMALL_COMPARE.to_vec();
+    args.extend(["--out", out_dir.to_str().unwrap()]);
+    succeeds(args);
     let log = out_dir.join("compare.mcap");
     let file = check_log(&log);
     check_run_metadata(&file, "compare");
@@ -453,30 +439,19 @@ fn tball_log_follows_foxglove_rules() {
 #[cfg(unix)]
 #[test]
 fn interrupted_learn_log_follows_foxglove_rules() {
-    use std::process::{Command, Stdio};
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("interrupted.mcap");
-    let child = Command::new(assert_cmd::cargo::cargo_bin("motorskill"))
-        .args([
+    let out = interrupted_after(
+        &[
             "learn",
             "--rollouts",
             "100000000",
             "--log",
             log.to_str().unwrap(),
             "--json",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1000));
-    // SIGINT, as Ctrl-C sends.
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
+        ],
+        1000,
+    );
     assert_eq!(
         out.status.code(),
         Some(130),

@@ -69,3 +69,39 @@ pub fn files_in(dir: &Path) -> Vec<String> {
     v.sort();
     v
 }
+
+/// A small, fast comparison: one panel, two seeds, a short budget.
+pub const SMALL_COMPARE: &[&str] = &[
+    "compare",
+    "--seeds",
+    "2",
+    "--rollouts",
+    "300",
+    "--tune-seeds",
+    "1",
+    "--tune-rollouts",
+    "200",
+    "--policies",
+    "dmp",
+    "--tasks",
+    "reach",
+];
+
+/// Runs `motorskill ARGS`, sends it SIGINT (as Ctrl-C does) after `millis`
+/// ms and waits for it.
+pub fn interrupted_after(args: &[&str], millis: u64) -> Output {
+    use std::process::{Command as Std, Stdio};
+    let child = Std::new(assert_cmd::cargo::cargo_bin("motorskill"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(millis));
+    let status = Std::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    child.wait_with_output().unwrap()
+}
