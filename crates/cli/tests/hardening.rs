@@ -5,11 +5,9 @@
 //! symbolic links untouched, an existing log intact after a failed or
 //! interrupted run.
 //!
-//! Cases of commands wired by others (`compare`, `tball`) are named
-//! `pending_wiring_*` and ignored with the reason (who must wire what):
-//! they state the promise and pass once those commands call the pieces of
-//! `motorskill_cli::{signals, output, limits, urdf_guard, stdio}`; run them
-//! with `cargo test -p motorskill-cli --test hardening -- --ignored`.
+//! `learn`, `tball` and `compare` are also stopped by SIGTERM mid-run:
+//! each leaves a finished MCAP (read back by the mcap crate) and no
+//! temporary file.
 
 #![cfg(unix)]
 
@@ -627,8 +625,7 @@ fn row6_tball_tiny_physics_dt_is_refused() {
 }
 
 #[test]
-#[ignore = "pending wiring (T-ball helper): tball must return signals::Interrupted (exit 143/129) instead of exit(130)"]
-fn pending_wiring_row7_sigterm_on_tball_keeps_a_finished_log() {
+fn row7_sigterm_on_tball_keeps_a_finished_log() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("tb.mcap");
     let child = spawn(&[
@@ -648,45 +645,169 @@ fn pending_wiring_row7_sigterm_on_tball_keeps_a_finished_log() {
     assert_eq!(files_in(dir.path()), ["tb.mcap"]);
 }
 
+#[test]
+fn row7_sigterm_on_accuracy_prints_the_finished_batch_sizes() {
+    let args = |batch: &'static str| -> Vec<&'static str> {
+        vec![
+            "accuracy",
+            "--policy",
+            "dmp",
+            "--task",
+            "reach",
+            "--seeds",
+            "10000",
+            "--threads",
+            "1",
+            "--batch",
+            batch,
+        ]
+    };
+    // The signal comes after twice the time M = 15 takes alone (measured
+    // first); M = 10⁴ takes hundreds of times longer.
+    let first = Instant::now();
+    assert!(run(&args("15")).status.success());
+    let first = first.elapsed();
+    let child = spawn(&args("15,10000"));
+    std::thread::sleep(first * 2 + Duration::from_millis(300));
+    kill(&child, "TERM");
+    let out = child.wait_with_output().unwrap();
+    let err = one_line(&out, 143, "accuracy, SIGTERM");
+    assert!(err.contains("of 2 batch sizes"), "{err}");
+    let table = text(&out.stdout);
+    assert!(table.contains("| M | estimator"), "{table}");
+    assert!(table.contains("| 15 | enac |"), "{table}");
+    assert!(!table.contains("| 10000 |"), "{table}");
+}
+
 // ---- row 8: compare and Ctrl-C --------------------------------------------
 
 #[test]
-#[ignore = "pending wiring (lead): compare must poll observers::interrupt_flag, keep finished cells and remove its .motorskill-compare-* folder"]
-fn pending_wiring_row8_sigterm_on_compare_keeps_finished_cells() {
+fn row8_sigterm_on_compare_keeps_finished_cells() {
+    let dir = tempfile::tempdir().unwrap();
+    // One thread runs the nine configurations in order, one seed each. The
+    // signal comes after half the wall time of the whole comparison
+    // (measured first, on this machine, now), so some are finished and some
+    // are not.
+    let methods = "enac,fd,reinforce,gpomdp,enac-tv,cmaes,pibb,power,pgpe";
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "compare",
+            "--seeds",
+            "1",
+            "--rollouts",
+            "30000",
+            "--tune-seeds",
+            "0",
+            "--policies",
+            "dmp",
+            "--tasks",
+            "reach",
+            "--threads",
+            "1",
+            "--methods",
+            methods,
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let whole = Instant::now();
+    let out = Std::new(bin())
+        .args(args(&dir.path().join("whole")))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let whole = whole.elapsed();
+
+    let out_dir = dir.path().join("cmp");
+    let child = Std::new(bin())
+        .args(args(&out_dir))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(whole / 2);
+    kill(&child, "TERM");
+    let out = child.wait_with_output().unwrap();
+    let err = one_line(&out, 143, "compare, SIGTERM");
+    assert!(err.contains("configurations finished"), "{err}");
+    for name in files_in(&out_dir) {
+        assert!(!name.starts_with('.'), "stray {name}");
+    }
+    let (_, results) = read_mcap(&out_dir.join("compare.mcap"));
+    assert!(results.is_object(), "no results record");
+    let contents = motorskill_cli::log::read_log(out_dir.join("compare.mcap")).unwrap();
+    assert_eq!(contents.config["interrupted"], "SIGTERM");
+    let finished: Vec<String> = contents.config["finished"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect();
+    assert!(
+        !finished.is_empty() && finished.len() < 9,
+        "finished {finished:?} (the whole comparison took {whole:?})"
+    );
+    // The table holds exactly the finished configurations.
+    let csv = std::fs::read_to_string(out_dir.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + finished.len(), "{csv}");
+    for f in &finished {
+        let method = f.rsplit('/').next().unwrap();
+        assert!(
+            csv.lines().any(|l| l.split(',').any(|c| c == method)),
+            "{f} not in {csv}"
+        );
+    }
+    // The search was skipped (--tune-seeds 0), so it is complete: tuning.rs
+    // is kept; figures only of finished configurations.
+    assert!(out_dir.join("tuning.rs").exists());
+    // One thread keeps the order: eNAC, the first, is among the finished.
+    assert_eq!(finished[0], "dmp/reach/enac");
+    assert!(out_dir.join("fig4_learning_curves.svg").exists());
+}
+
+#[test]
+fn compare_interrupted_beside_a_finished_one_keeps_the_finished_one() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("cmp");
+    let o = out_dir.to_str().unwrap();
+    let mut args: Vec<&str> = common::SMALL_COMPARE.to_vec();
+    args.extend(["--out", o]);
+    let first = run(&args);
+    assert!(first.status.success(), "{}", text(&first.stderr));
+    let before = std::fs::read(out_dir.join("results.csv")).unwrap();
     let child = spawn(&[
         "compare",
         "--seeds",
-        "3",
+        "2",
         "--rollouts",
-        "200000",
+        "2000000",
         "--tune-seeds",
         "0",
         "--policies",
         "dmp",
         "--tasks",
         "reach",
-        "--estimators",
+        "--methods",
         "enac",
         "--out",
-        out_dir.to_str().unwrap(),
+        o,
     ]);
-    std::thread::sleep(Duration::from_millis(2000));
-    kill(&child, "TERM");
+    std::thread::sleep(Duration::from_millis(1000));
+    kill(&child, "INT");
     let out = child.wait_with_output().unwrap();
-    one_line(&out, 143, "compare, SIGTERM");
+    one_line(&out, 130, "compare, SIGINT");
+    assert_eq!(std::fs::read(out_dir.join("results.csv")).unwrap(), before);
+    read_mcap(&out_dir.join("compare.mcap"));
+    read_mcap(&out_dir.join("compare.partial.mcap"));
     for name in files_in(&out_dir) {
         assert!(!name.starts_with('.'), "stray {name}");
-        if name.ends_with(".mcap") {
-            read_mcap(&out_dir.join(name));
-        }
     }
 }
 
 #[test]
-#[ignore = "pending wiring (lead): compare must refuse or clear a used --out folder"]
-fn pending_wiring_also_seen_compare_out_reuse_does_not_mix_runs() {
+fn also_seen_compare_out_reuse_does_not_mix_runs() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("cmp");
     std::fs::create_dir(&out_dir).unwrap();
@@ -1083,8 +1204,7 @@ fn also_progress_only_on_a_terminal() {
 }
 
 #[test]
-#[ignore = "pending wiring (T-ball helper): tball must print progress only when stderr is a terminal"]
-fn pending_wiring_also_tball_progress_only_on_a_terminal() {
+fn also_tball_progress_only_on_a_terminal() {
     let out = run(&["tball", "--rollouts", "15", "--batch", "15"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let err = text(&out.stderr);
@@ -1113,8 +1233,7 @@ fn also_failed_plot_runs_leave_no_folder() {
 }
 
 #[test]
-#[ignore = "pending wiring (T-ball helper): tball must create --out only after its input is read, and remove it on failure"]
-fn pending_wiring_also_failed_tball_runs_leave_no_folder() {
+fn also_failed_tball_runs_leave_no_folder() {
     let dir = tempfile::tempdir().unwrap();
     let urdf = dir.path().join("bad.urdf");
     std::fs::write(&urdf, "<robot").unwrap();

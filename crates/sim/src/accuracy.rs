@@ -18,6 +18,8 @@ use motorskill_estimators::{
 use motorskill_primitives::exploration::Exploration;
 use motorskill_primitives::rollout::Rollout;
 use nalgebra::{DMatrix, DVector};
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -73,6 +75,10 @@ pub enum AccuracyError {
     /// An estimator failed.
     #[error(transparent)]
     Estimator(#[from] EstimatorError),
+    /// The stop flag of [`accuracy_until`] was set (internal: never
+    /// returned, the rows finished so far are).
+    #[error("stopped")]
+    Stopped,
 }
 
 /// The exact policy gradient `∇J(θ) = 2(b − Aθ)` of a benchmark.
@@ -110,6 +116,22 @@ pub fn accuracy(
     seeds: u64,
     tv_segments: Option<usize>,
 ) -> Result<Vec<AccuracyRow>, AccuracyError> {
+    let never = AtomicBool::new(false);
+    accuracy_until(bench, sigma, batches, seeds, tv_segments, &never).map(|(rows, _)| rows)
+}
+
+/// [`accuracy`] that stops at the next rollout once `stop` is set (a
+/// signal, in the command line): the rows of the batch sizes finished
+/// before it, and whether it stopped. The rows it returns are those
+/// [`accuracy`] returns first, bit for bit.
+pub fn accuracy_until(
+    bench: &Benchmark,
+    sigma: f64,
+    batches: &[usize],
+    seeds: u64,
+    tv_segments: Option<usize>,
+    stop: &AtomicBool,
+) -> Result<(Vec<AccuracyRow>, bool), AccuracyError> {
     if seeds == 0 {
         return Err(AccuracyError::NoSeeds);
     }
@@ -152,13 +174,16 @@ pub fn accuracy(
     let mut rows = Vec::new();
     for &batch in batches {
         // Per seed: (relative error, cosine) of every estimator.
-        let per_seed: Vec<Vec<(f64, f64)>> = (0..seeds)
+        let per_seed: Result<Vec<Vec<(f64, f64)>>, AccuracyError> = (0..seeds)
             .into_par_iter()
             .map(|seed| {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 let mut data = RolloutBatch::new(k, bench.num_steps());
                 let mut out = Rollout::default();
                 for _ in 0..batch {
+                    if stop.load(Ordering::Relaxed) {
+                        return Err(AccuracyError::Stopped);
+                    }
                     bench.rollout(&theta, Some((&exploration, &mut rng)), &mut out)?;
                     data.push(&out.scores, &out.rewards, None)?;
                 }
@@ -174,7 +199,11 @@ pub fn accuracy(
                     })
                     .collect()
             })
-            .collect::<Result<_, AccuracyError>>()?;
+            .collect::<Result<_, AccuracyError>>();
+        let per_seed = match per_seed {
+            Err(AccuracyError::Stopped) => return Ok((rows, true)),
+            r => r?,
+        };
         for (i, (name, _, _)) in estimators.iter().enumerate() {
             let mut err: Vec<f64> = per_seed.iter().map(|s| s[i].0).collect();
             let mut cos: Vec<f64> = per_seed.iter().map(|s| s[i].1).collect();
@@ -186,7 +215,7 @@ pub fn accuracy(
             });
         }
     }
-    Ok(rows)
+    Ok((rows, false))
 }
 
 /// Median (mean of the middle two for an even count).

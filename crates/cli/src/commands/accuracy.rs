@@ -6,14 +6,16 @@ use std::fmt::Write as _;
 
 use anyhow::{Result, bail};
 use clap::Args;
-use motorskill_sim::accuracy::accuracy;
+use motorskill_sim::accuracy::accuracy_until;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 
 use crate::limits::{
     MAX_BATCH, MAX_LIST, MAX_SEEDS, MAX_SIGMA, MIN_POSITIVE, check_batch_memory, check_count,
     check_range, check_threads, effective_threads,
 };
+use crate::observers::interrupt_flag;
 use crate::settings::{parse_policy, parse_task};
+use crate::signals::Interrupted;
 use crate::stdio::out;
 use crate::util::init_threads;
 
@@ -76,12 +78,15 @@ pub fn run(args: &AccuracyArgs) -> Result<()> {
         )?;
     }
     init_threads(args.threads);
-    let rows = accuracy(
+    // A signal stops at the next rollout; the batch sizes finished are printed.
+    let interrupt = interrupt_flag();
+    let (rows, stopped) = accuracy_until(
         &bench,
         args.sigma,
         &args.batch,
         args.seeds,
         args.tv_segments,
+        &interrupt,
     )?;
     let mut text = String::new();
     if args.json {
@@ -112,5 +117,16 @@ pub fn run(args: &AccuracyArgs) -> Result<()> {
         }
     }
     out(&text)?;
+    if stopped && let Some(signal) = crate::signals::received() {
+        let done = rows
+            .iter()
+            .map(|r| r.batch)
+            .collect::<std::collections::BTreeSet<_>>();
+        return Err(Interrupted {
+            signal,
+            message: format!("printed {} of {} batch sizes", done.len(), args.batch.len()),
+        }
+        .into());
+    }
     Ok(())
 }

@@ -5,24 +5,43 @@
 use anyhow::Result;
 
 use crate::experiment::compare::{self, CompareOptions};
+use crate::signals::Interrupted;
 
 /// Arguments of `motorskill compare`: the experiment's options, declared
 /// once in [`CompareOptions`].
 pub type CompareArgs = CompareOptions;
 
 /// Runs `motorskill compare`: the comparison, its report (the rollout rate
-/// on stderr, `results.md` on stdout), then the files into `--out`.
+/// on stderr, `results.md` on stdout) and the files in `--out`; after a
+/// signal, what was finished and [`Interrupted`].
 pub fn run(args: &CompareArgs) -> Result<()> {
     let staged = compare::run(args)?;
     let s = &staged.summary;
     let total = s.tune_rollouts + s.eval_rollouts;
-    eprintln!(
-        "compare: {total} rollouts ({} tuning, {} evaluation) in {:.1} s: {:.0} rollouts/s",
-        s.tune_rollouts,
-        s.eval_rollouts,
-        s.elapsed_s,
-        total as f64 / s.elapsed_s.max(1e-9)
-    );
-    print!("{}", s.markdown);
-    staged.install()
+    // An interrupted comparison reports in its one error line instead.
+    if s.interrupted.is_none() {
+        crate::stdio::err(&format!(
+            "compare: {total} rollouts ({} tuning, {} evaluation) in {:.1} s: {:.0} rollouts/s",
+            s.tune_rollouts,
+            s.eval_rollouts,
+            s.elapsed_s,
+            total as f64 / s.elapsed_s.max(1e-9)
+        ));
+    }
+    let (interrupted, finished, configurations) = (s.interrupted, s.finished, s.configurations);
+    let markdown = s.markdown.clone();
+    let out = args.out.display().to_string();
+    // The files first: a closed stdout must not cost the results.
+    staged.install()?;
+    crate::stdio::out(&markdown)?;
+    if let Some(signal) = interrupted {
+        return Err(Interrupted {
+            signal,
+            message: format!(
+                "kept {finished} of {configurations} configurations finished and the log of every run so far in {out}"
+            ),
+        }
+        .into());
+    }
+    Ok(())
 }

@@ -3,6 +3,7 @@
 //! matrix until the ball flies far.
 //! The experiment's pieces are in [`crate::experiment::tball`].
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
@@ -24,6 +25,7 @@ use crate::log::RunLog;
 use crate::observers::interrupt_flag;
 use crate::output::check_writable;
 use crate::settings::StepKind;
+use crate::signals::Interrupted;
 use crate::util::init_threads;
 
 /// Arguments of `motorskill tball`.
@@ -137,8 +139,21 @@ pub fn build_sim(args: &TballArgs) -> Result<TballSim> {
     Ok(sim)
 }
 
-/// Runs `motorskill tball`.
+/// Runs `motorskill tball`. An `--out` folder this run creates is removed
+/// again if the run fails (it is kept, with what was learned, after a
+/// signal).
 pub fn run(args: &TballArgs) -> Result<()> {
+    let created = args.out.as_ref().filter(|d| !d.exists());
+    let result = run_tball(args);
+    if let (Err(e), Some(dir)) = (&result, created)
+        && !e.chain().any(|c| c.is::<Interrupted>())
+    {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    result
+}
+
+fn run_tball(args: &TballArgs) -> Result<()> {
     if args.rollouts == 0 {
         bail!("invalid --rollouts 0: at least one rollout is needed");
     }
@@ -252,7 +267,8 @@ pub fn run(args: &TballArgs) -> Result<()> {
             method.as_mut(),
             &config,
             SeedReport {
-                quiet: args.json,
+                // The per-update echo is progress: on a terminal only.
+                quiet: args.json || !std::io::stderr().is_terminal(),
                 run_name: &run_name,
             },
             log.as_mut(),
@@ -285,6 +301,7 @@ pub fn run(args: &TballArgs) -> Result<()> {
     summary["imitation_tracking_rms"] = serde_json::json!(imitation.episode.tracking_rms);
     summary["imitation_tracking_max"] = serde_json::json!(imitation.episode.tracking_max);
     summary["elapsed_s"] = serde_json::json!(elapsed);
+    let mut written = None;
     if let Some(mut l) = log {
         // The scenes after all learning records, so the log stays in time
         // order: the imitated swing and the first seed's final swing.
@@ -292,7 +309,8 @@ pub fn run(args: &TballArgs) -> Result<()> {
             write_swing_scenes(&mut l, &task, &first.theta)?;
         }
         l.set_results(&summary);
-        l.finish()?;
+        l.finish_in_place()?;
+        written = l.written().map(std::path::Path::to_path_buf);
     }
     if args.json {
         println!("{summary}");
@@ -314,9 +332,25 @@ pub fn run(args: &TballArgs) -> Result<()> {
             },
         );
     }
-    if interrupted && interrupt.load(Ordering::SeqCst) {
-        eprintln!("interrupted: kept what was learned; log finished");
-        std::process::exit(130);
+    if interrupted
+        && interrupt.load(Ordering::SeqCst)
+        && let Some(signal) = crate::signals::received()
+    {
+        let log_note = match &args.log {
+            Some(_) => written
+                .map(|p| format!("; log written to {}", p.display()))
+                .unwrap_or_default(),
+            None => String::new(),
+        };
+        return Err(Interrupted {
+            signal,
+            message: format!(
+                "kept the updates of {} of {} seeds, the last one stopped early{log_note}",
+                runs.len(),
+                args.seeds
+            ),
+        }
+        .into());
     }
     Ok(())
 }

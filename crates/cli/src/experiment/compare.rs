@@ -59,7 +59,11 @@
 //! `fig3_via_{dmp,spline}` (SVG and PNG), drawn from the log by
 //! [`crate::plot::figures_from_log`], exactly as `motorskill plot` does.
 //! Everything is written into a hidden staging directory inside `DIR` and
-//! moved into place only when complete.
+//! moved into place only when complete. `DIR` must be new, empty, or hold
+//! an earlier comparison's outputs, which a complete run replaces as a
+//! whole (so figures of different runs never mix); a run stopped by a
+//! signal keeps its finished configurations beside them as
+//! `NAME.partial.EXT` (see [`run`]).
 //!
 //! # Reproducibility
 //! Runs are spread over threads with rayon; every run is seeded, and results
@@ -299,9 +303,79 @@ fn validate(opts: &CompareOptions) -> Result<()> {
     Ok(())
 }
 
-/// Creates `dir` if missing and returns a staging directory inside it.
+/// Stems of the figures a comparison draws ([`figures_from_log`]), each
+/// written as `.svg` and `.png`.
+const FIGURE_STEMS: [&str; 6] = [
+    "fig2_reach_dmp",
+    "fig2_reach_spline",
+    "fig3_via_dmp",
+    "fig3_via_spline",
+    "fig4_learning_curves",
+    "fig4b_parameter_space",
+];
+
+/// Names of the files a comparison writes into `--out` (besides the
+/// figures of [`FIGURE_STEMS`]).
+const OUTPUT_FILES: [&str; 4] = ["compare.mcap", "results.csv", "results.md", "tuning.rs"];
+
+/// Whether `name` is a file a comparison writes into `--out`: an output,
+/// its `NAME.partial.EXT` of an interrupted run, or a hidden file or
+/// folder the program left after SIGKILL (`.motorskill-*`).
+fn is_compare_output(name: &str) -> bool {
+    if name.starts_with(".motorskill-") {
+        return true;
+    }
+    let plain = name.replacen(".partial.", ".", 1);
+    OUTPUT_FILES.contains(&plain.as_str())
+        || FIGURE_STEMS.iter().any(|stem| {
+            plain
+                .strip_prefix(stem)
+                .is_some_and(|ext| ext == ".svg" || ext == ".png")
+        })
+}
+
+/// The entries of an existing `--out` that a comparison did not write
+/// (sorted), which it refuses to mix its figures with.
+fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
+    let mut foreign = Vec::new();
+    let entries = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot read output directory {}", dir.display()))?;
+    for e in entries {
+        let e = e.with_context(|| format!("cannot read output directory {}", dir.display()))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if !is_compare_output(&name) {
+            foreign.push(name);
+        }
+    }
+    foreign.sort();
+    Ok(foreign)
+}
+
+/// Creates `dir` if missing and returns a staging directory inside it. An
+/// existing `dir` may hold only what an earlier comparison wrote (it is
+/// replaced as a whole by a finished run, see [`Staged::install`]):
+/// anything else is refused, so figures of different runs never mix.
 fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir)> {
     let created = !dir.exists();
+    if !created {
+        if !dir.is_dir() {
+            bail!(
+                "cannot use output directory {}: it exists and is not a directory",
+                dir.display()
+            );
+        }
+        let foreign = foreign_entries(dir)?;
+        if let Some(first) = foreign.first() {
+            let more = match foreign.len() {
+                1 => String::new(),
+                n => format!(" and {} more", n - 1),
+            };
+            bail!(
+                "output directory {} holds files compare does not write ({first}{more}); choose an empty or new folder",
+                dir.display()
+            );
+        }
+    }
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
     let staging = tempfile::Builder::new()
@@ -323,7 +397,16 @@ fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir)> {
 /// every output into a staging directory inside `out` (created if missing;
 /// removed again, with the staging directory, on failure). The files reach
 /// `out` only with [`Staged::install`].
+///
+/// After SIGINT, SIGTERM or SIGHUP ([`crate::signals`], graceful mode from
+/// the start) every run stops at its next update and no new run starts; the
+/// comparison then writes what is finished: the configurations whose every
+/// seed ran its whole budget (table, figures), the log with every run done
+/// so far (a stopped run flagged `interrupted` in the metadata `runs`), and
+/// `tuning.rs` only if the search itself was complete.
+/// [`Summary::interrupted`] names the signal.
 pub fn run(opts: &CompareOptions) -> Result<Staged> {
+    crate::signals::graceful();
     validate(opts)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
@@ -367,15 +450,15 @@ pub fn run(opts: &CompareOptions) -> Result<Staged> {
         }
     }
     let (created, staging) = prepare_out(&opts.out)?;
-    // A signal ends compare at once (it does not yet keep finished cells):
-    // the staging folder goes with it.
-    crate::signals::register_cleanup(staging.path());
+    // A second signal ends compare at once: the staging folder goes with it.
+    let cleanup = crate::signals::register_cleanup(staging.path());
     let result = pool.install(|| compare_into(opts, &configs, &tasks, tune_budget, staging.path()));
     match result {
         Ok((files, summary)) => Ok(Staged {
             summary,
             files,
             staging,
+            cleanup,
             out: opts.out.clone(),
         }),
         Err(e) => {
@@ -399,6 +482,13 @@ pub struct Summary {
     pub eval_rollouts: u64,
     /// Wall-clock time of tuning and evaluation, s.
     pub elapsed_s: f64,
+    /// The signal that stopped the comparison, if one did.
+    pub interrupted: Option<crate::signals::Signal>,
+    /// Configurations finished (every seed ran its whole budget), of
+    /// [`Summary::configurations`].
+    pub finished: usize,
+    /// Configurations compared.
+    pub configurations: usize,
 }
 
 /// A finished comparison whose files wait in a staging directory inside the
@@ -409,18 +499,53 @@ pub struct Staged {
     pub summary: Summary,
     files: Vec<PathBuf>,
     staging: tempfile::TempDir,
+    cleanup: crate::signals::CleanupToken,
     out: PathBuf,
 }
 
 impl Staged {
     /// Moves every output file from the staging directory into the output
-    /// directory.
+    /// directory. A complete comparison replaces an earlier one as a whole:
+    /// the outputs of the earlier run that this one does not write (figures
+    /// of a policy not compared now, `.partial` files) are removed. A
+    /// comparison stopped by a signal never replaces a file of an earlier
+    /// run: what it kept goes beside it as `NAME.partial.EXT`
+    /// ([`crate::output::partial_path`]). Only regular files are renamed
+    /// over.
     pub fn install(self) -> Result<()> {
-        for f in &self.files {
-            let dest = self.out.join(f.file_name().unwrap_or_default());
+        let partial = self.summary.interrupted.is_some();
+        let names: Vec<std::ffi::OsString> = self
+            .files
+            .iter()
+            .map(|f| f.file_name().unwrap_or_default().to_os_string())
+            .collect();
+        if !partial {
+            let entries = std::fs::read_dir(&self.out)
+                .with_context(|| format!("cannot read output directory {}", self.out.display()))?;
+            for e in entries.flatten() {
+                let name = e.file_name();
+                let s = name.to_string_lossy();
+                let stale = !s.starts_with('.') && is_compare_output(&s) && !names.contains(&name);
+                if stale && e.file_type().is_ok_and(|t| t.is_file()) {
+                    std::fs::remove_file(e.path())
+                        .with_context(|| format!("cannot remove {}", e.path().display()))?;
+                }
+            }
+        }
+        for (f, name) in self.files.iter().zip(&names) {
+            let mut dest = self.out.join(name);
+            if partial && dest.exists() {
+                dest = crate::output::partial_path(&dest);
+            }
+            if let Ok(m) = std::fs::symlink_metadata(&dest)
+                && !m.is_file()
+            {
+                bail!("cannot write {}: not a regular file", dest.display());
+            }
             std::fs::rename(f, &dest)
                 .with_context(|| format!("cannot write {}", dest.display()))?;
         }
+        crate::signals::forget_cleanup(self.cleanup);
         drop(self.staging);
         Ok(())
     }
@@ -468,6 +593,9 @@ fn compare_into(
             .collect()
     };
     let tune_rollouts = progress.done.load(Ordering::Relaxed);
+    // A signal during the search leaves it incomplete: no `tuning.rs`, and
+    // no evaluation run starts.
+    let tuning_complete = crate::signals::received().is_none();
 
     // Evaluation runs.
     progress.bar.set_message("comparing");
@@ -487,17 +615,28 @@ fn compare_into(
     let mut per_cfg: Vec<Vec<Outcome>> = vec![Vec::new(); configs.len()];
     for (&(i, seed), o) in jobs.iter().zip(outcomes) {
         let o = o?;
-        runs.push((format!("{}/seed{seed}", configs[i].name()), o.clone()));
+        if !o.records.is_empty() {
+            runs.push((format!("{}/seed{seed}", configs[i].name()), o.clone()));
+        }
         per_cfg[i].push(o);
     }
     let eval_rollouts: u64 = runs.iter().map(|(_, o)| o.rollouts).sum();
     let elapsed = start.elapsed().as_secs_f64();
+    let interrupted = crate::signals::received();
+    // A configuration is finished when every seed ran its whole budget; only
+    // finished ones enter the table, the medians and the figures.
+    let finished: Vec<bool> = per_cfg
+        .iter()
+        .map(|o| o.iter().all(|o| !o.interrupted))
+        .collect();
 
     let rows: Vec<Row> = configs
         .iter()
         .zip(&tuned)
         .zip(&per_cfg)
-        .map(|((c, t), o)| row_of(*c, t.choice, o))
+        .zip(&finished)
+        .filter(|(_, done)| **done)
+        .map(|(((c, t), o), _)| row_of(*c, t.choice, o))
         .collect();
 
     // Metadata: the whole comparison.
@@ -530,7 +669,11 @@ fn compare_into(
         .map(|(n, o)| {
             (
                 n.clone(),
-                json!({ "diverged": o.diverged, "final_gap": o.final_gap() }),
+                json!({
+                    "diverged": o.diverged,
+                    "final_gap": o.final_gap(),
+                    "interrupted": o.interrupted,
+                }),
             )
         })
         .collect();
@@ -551,12 +694,18 @@ fn compare_into(
         },
         "settings": settings_json,
         "runs": runs_json,
+        "interrupted": interrupted.map(|s| s.name()),
+        "tuning_complete": tuning_complete,
+        "finished": configs.iter().zip(&finished)
+            .filter(|(_, d)| **d).map(|(c, _)| c.name()).collect::<Vec<_>>(),
     });
 
     let medians: Vec<(String, usize, Vec<GapQuartiles>)> = configs
         .iter()
         .zip(&per_cfg)
-        .map(|(c, o)| {
+        .zip(&finished)
+        .filter(|(_, done)| **done)
+        .map(|((c, o), _)| {
             let runs: Vec<(&[IterationRecord], bool)> = o
                 .iter()
                 .map(|o| (o.records.as_slice(), o.diverged))
@@ -578,10 +727,12 @@ fn compare_into(
     });
     write_log(&mcap_path, &meta, &results, tasks, &runs, &medians)?;
     files.push(mcap_path.clone());
-    for (name, text) in [
+    let mut texts = vec![
         ("results.csv", results_csv(&rows)),
         ("results.md", md.clone()),
-        (
+    ];
+    if tuning_complete {
+        texts.push((
             "tuning.rs",
             tuning_rs(
                 configs,
@@ -591,14 +742,17 @@ fn compare_into(
                     opts.tune_seeds
                 ),
             ),
-        ),
-    ] {
+        ));
+    }
+    for (name, text) in texts {
         let p = staging.join(name);
         write_atomic(&p, text.as_bytes())?;
         files.push(p);
     }
-    let contents = read_log(&mcap_path)?;
-    files.extend(figures_from_log(&contents, staging)?);
+    if finished.iter().any(|d| *d) {
+        let contents = read_log(&mcap_path)?;
+        files.extend(figures_from_log(&contents, staging)?);
+    }
     Ok((
         files,
         Summary {
@@ -606,6 +760,9 @@ fn compare_into(
             tune_rollouts,
             eval_rollouts,
             elapsed_s: elapsed,
+            interrupted,
+            finished: finished.iter().filter(|d| **d).count(),
+            configurations: configs.len(),
         },
     ))
 }

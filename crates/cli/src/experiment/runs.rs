@@ -98,6 +98,10 @@ pub(super) struct Outcome {
     pub(super) diverged: bool,
     /// Learning rollouts used.
     pub(super) rollouts: u64,
+    /// Whether a signal stopped it before its budget
+    /// ([`crate::signals::received`]); such a run is not part of any
+    /// result.
+    pub(super) interrupted: bool,
 }
 
 impl Outcome {
@@ -171,16 +175,28 @@ fn default_batch(method: MethodKind) -> Option<usize> {
     }
 }
 
-/// Runs one learning run, collecting its iteration records.
+/// Runs one learning run, collecting its iteration records. After a
+/// signal (SIGINT, SIGTERM, SIGHUP; [`crate::signals`]) it stops at the next
+/// update, or does not start, and says so in [`Outcome::interrupted`].
 pub(super) fn run_one(
     task: &BenchmarkTask,
     settings: &LearnSettings,
     progress: &Progress,
 ) -> Result<Outcome> {
     let config = settings.learn_config()?;
+    if crate::signals::received().is_some() {
+        progress.add(config.budget as u64);
+        return Ok(Outcome {
+            records: Vec::new(),
+            diverged: false,
+            rollouts: 0,
+            interrupted: true,
+        });
+    }
     let mut method = settings.method(Some(motorskill_estimators::learn::Task::num_steps(task)))?;
     let mut records: Vec<IterationRecord> = Vec::new();
     let mut blown_up = false;
+    let mut stopped = false;
     let mut last_rollouts = 0;
     let mut observer = |info: &IterationInfo<'_>| {
         let record = IterationRecord::from_info(info);
@@ -190,6 +206,10 @@ pub(super) fn run_one(
         last_rollouts = info.rollouts;
         if !(gap.is_finite() && gap <= DIVERGED_GAP) {
             blown_up = true;
+            return ControlFlow::Break(());
+        }
+        if crate::signals::received().is_some() {
+            stopped = true;
             return ControlFlow::Break(());
         }
         ControlFlow::Continue(())
@@ -211,6 +231,7 @@ pub(super) fn run_one(
         rollouts: records.last().map_or(0, |r| r.rollouts),
         records,
         diverged,
+        interrupted: stopped && !diverged,
     })
 }
 

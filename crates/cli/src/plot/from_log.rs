@@ -63,8 +63,12 @@ pub fn figures_from_log(contents: &LogContents, dir: &Path) -> Result<Vec<PathBu
     let mut runs = Vec::new();
     for (name, run) in &contents.runs {
         let parts: Vec<&str> = name.split('/').collect();
+        // A run a signal stopped (an unfinished configuration of an
+        // interrupted comparison) is in the log but in no figure.
+        let stopped = contents.config["runs"][name.as_str()]["interrupted"].as_bool() == Some(true);
         if let [policy, task, estimator, seed] = parts[..]
             && let Some(seed) = seed.strip_prefix("seed").and_then(|s| s.parse().ok())
+            && !stopped
         {
             let diverged = contents.config["runs"][name.as_str()]["diverged"]
                 .as_bool()
