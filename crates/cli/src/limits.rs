@@ -65,9 +65,23 @@ pub fn check_count(name: &str, value: u64, min: u64, max: u64) -> Result<()> {
 /// non-finite value).
 pub fn check_range(name: &str, value: f64, min: f64, max: f64) -> Result<()> {
     if !value.is_finite() || value < min || value > max {
-        bail!("invalid {name} {value}: must lie in [{min:e}, {max:e}]");
+        bail!(
+            "invalid {name} {}: must lie in [{}, {}]",
+            short(value),
+            short(min),
+            short(max)
+        );
     }
     Ok(())
+}
+
+/// A float as a reader writes it: `1e300`, `2.5e-7`, `0`, `0.3`.
+fn short(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
 }
 
 /// Refuses worker threads past [`MAX_THREADS`].

@@ -392,7 +392,88 @@ const HUGE_COUNTS: &[(&[&str], &str)] = &[
     ),
     (&["accuracy", "--seeds", "1000000000"], "seeds"),
     (&["accuracy", "--threads", "100000"], "threads"),
+    (
+        &[
+            "tball",
+            "--rollouts",
+            "1000000000000",
+            "--batch",
+            "1000000000000",
+        ],
+        "rollouts",
+    ),
+    (
+        &["tball", "--batch", "100000", "--rollouts", "100000"],
+        "MB",
+    ),
+    (&["tball", "--seeds", "1000000000"], "seeds"),
+    (
+        &["tball", "--rollouts", "1000000", "--seeds", "10000"],
+        "updates",
+    ),
+    (&["tball", "--threads", "100000"], "threads"),
+    (
+        &["tball", "--seed", "18446744073709551615", "--seeds", "2"],
+        "seed",
+    ),
+    (
+        &["compare", "--out", COMPARE_OUT, "--seeds", "1000000000"],
+        "seeds",
+    ),
+    (
+        &[
+            "compare",
+            "--out",
+            COMPARE_OUT,
+            "--tune-seeds",
+            "1000000000",
+        ],
+        "tune-seeds",
+    ),
+    (
+        &[
+            "compare",
+            "--out",
+            COMPARE_OUT,
+            "--rollouts",
+            "1000000000000",
+        ],
+        "rollouts",
+    ),
+    (
+        &[
+            "compare",
+            "--out",
+            COMPARE_OUT,
+            "--tune-rollouts",
+            "1000000",
+        ],
+        "MB",
+    ),
+    (
+        &[
+            "compare",
+            "--out",
+            COMPARE_OUT,
+            "--rollouts",
+            "100000",
+            "--batch",
+            "100000",
+        ],
+        "MB",
+    ),
+    (
+        &["compare", "--out", COMPARE_OUT, "--batch", "1000000000"],
+        "batch",
+    ),
+    (
+        &["compare", "--out", COMPARE_OUT, "--threads", "100000"],
+        "threads",
+    ),
 ];
+
+/// The `--out` of the refused comparisons above: never created.
+const COMPARE_OUT: &str = "/nonexistent-compare-dir";
 
 #[test]
 fn rows3_4_counts_are_refused_in_one_line() {
@@ -404,6 +485,7 @@ fn rows3_4_counts_are_refused_in_one_line() {
             "{args:?} was not refused at once"
         );
     }
+    assert!(!Path::new(COMPARE_OUT).exists());
 }
 
 /// Runs `motorskill ARGS` with 4 GB of address space.

@@ -21,6 +21,10 @@ use crate::experiment::tball::{
     SeedReport, median_curve, run_seed, write_curve, write_swing_scenes,
 };
 use crate::experiment::tball_method::{Growth, StepShrink, TballEnac};
+use crate::limits::{
+    MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_count, check_range,
+    check_threads,
+};
 use crate::log::RunLog;
 use crate::observers::interrupt_flag;
 use crate::output::check_writable;
@@ -153,13 +157,55 @@ pub fn run(args: &TballArgs) -> Result<()> {
     result
 }
 
-fn run_tball(args: &TballArgs) -> Result<()> {
+/// Most T-ball rollouts per seed (about 3.5 h of physics per seed).
+pub const MAX_TBALL_ROLLOUTS: u64 = 1_000_000;
+/// Most seeds of one `tball` run.
+pub const MAX_TBALL_SEEDS: u64 = 10_000;
+/// Most updates kept over all seeds (each keeps its distance and summary
+/// entries, about 100 bytes).
+pub const MAX_TBALL_UPDATES: u64 = 10_000_000;
+
+/// The limits of `tball`'s counts and numbers, checked before anything is
+/// allocated.
+fn check_counts(args: &TballArgs) -> Result<()> {
     if args.rollouts == 0 {
         bail!("invalid --rollouts 0: at least one rollout is needed");
     }
     if args.seeds == 0 {
         bail!("invalid --seeds 0: at least one seed is needed");
     }
+    check_count("rollouts", args.rollouts as u64, 1, MAX_TBALL_ROLLOUTS)?;
+    check_count("batch", args.batch as u64, 1, MAX_BATCH)?;
+    check_count("batch-max", args.batch_max as u64, 1, MAX_BATCH)?;
+    check_count("seeds", args.seeds as u64, 1, MAX_TBALL_SEEDS)?;
+    check_threads(args.threads)?;
+    check_range("sigma", args.sigma, MIN_POSITIVE, MAX_SIGMA)?;
+    if let Some(a) = args.step_size {
+        check_range("step-size", a, MIN_POSITIVE, MAX_SIZE)?;
+    }
+    check_range("grow-below", args.grow_below, 0.0, MAX_SIZE)?;
+    if args.seed.checked_add(args.seeds as u64).is_none() {
+        bail!(
+            "invalid option seed: {} + {} seeds passes the largest seed {}",
+            args.seed,
+            args.seeds,
+            u64::MAX
+        );
+    }
+    let updates = (args.seeds as u64) * (args.rollouts as u64 / args.batch.max(1) as u64 + 1);
+    if updates > MAX_TBALL_UPDATES {
+        bail!(
+            "invalid options: {} seeds × {} rollouts make {updates} updates of {}, above the limit of {MAX_TBALL_UPDATES}",
+            args.seeds,
+            args.rollouts,
+            args.batch
+        );
+    }
+    Ok(())
+}
+
+fn run_tball(args: &TballArgs) -> Result<()> {
+    check_counts(args)?;
     let step_size = match (args.step, args.step_size) {
         (_, Some(x)) => x,
         (StepKind::Kl, None) => 0.5,
@@ -213,6 +259,14 @@ fn run_tball(args: &TballArgs) -> Result<()> {
             ),
         }
     };
+    // One batch of the largest M at a time (its rollouts run in parallel).
+    check_batch_memory(
+        "batch",
+        args.batch.max(args.batch_max) as u64,
+        1,
+        task.num_steps(),
+        task.num_params(),
+    )?;
     let method = make_method();
     method.check(&Problem {
         num_params: task.num_params(),

@@ -91,6 +91,10 @@ use super::runs::{Outcome, Progress, run_one, run_settings, task_of};
 use super::table::{Row, results_csv, results_md, row_of, tuning_rs};
 use super::tuning::{TUNING_SEED_BASE, Tuned, arms_of, first_points, tune};
 use crate::constants::DIVERGED_GAP;
+use crate::limits::{
+    MAX_BATCH, MAX_ROLLOUTS, MAX_SEEDS, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory,
+    check_count, check_range, check_threads, effective_threads,
+};
 use crate::log::{ChannelId, IterationRecord, LogMessage, RunLog, TrajectoryRecord, read_log};
 use crate::output::write_atomic;
 use crate::plot::figures_from_log;
@@ -280,6 +284,26 @@ fn name_policy_task(name: &str) -> (&str, &str) {
     (it.next().unwrap_or(""), it.next().unwrap_or(""))
 }
 
+/// Memory a comparison may spend on the iteration records it keeps (every
+/// update of every run, for the table, the medians and the log).
+const RECORD_MEMORY_BYTES: u64 = 2 << 30;
+
+/// Refuses a comparison whose kept records (`records` updates of
+/// `params` parameters) would need more than [`RECORD_MEMORY_BYTES`].
+fn check_records(records: u64, params: usize) -> Result<()> {
+    // The record, its θ, and room for a growing vector's doubling.
+    let per = (std::mem::size_of::<IterationRecord>() + 8 * params) as u64 * 2;
+    let need = records.saturating_mul(per);
+    if need > RECORD_MEMORY_BYTES {
+        bail!(
+            "invalid options: compare keeps every update of every run, {records} updates need about {} MB, above the limit of {} MB (use fewer --rollouts, --seeds, --tune-seeds or methods)",
+            need >> 20,
+            RECORD_MEMORY_BYTES >> 20
+        );
+    }
+    Ok(())
+}
+
 /// Checks the arguments before any work or output.
 fn validate(opts: &CompareOptions) -> Result<()> {
     if opts.seeds == 0 {
@@ -291,6 +315,20 @@ fn validate(opts: &CompareOptions) -> Result<()> {
     if opts.tune_rollouts == Some(0) {
         bail!("invalid --tune-rollouts 0: need a budget of at least one update");
     }
+    let batch = opts.batch.unwrap_or(motorskill_sim::tuned::DEFAULT_BATCH) as u64;
+    check_count("batch", batch, 1, MAX_BATCH)?;
+    check_count("rollouts", opts.rollouts as u64, 1, MAX_ROLLOUTS)?;
+    if let Some(r) = opts.tune_rollouts {
+        check_count("tune-rollouts", r as u64, 1, MAX_ROLLOUTS)?;
+    }
+    check_count("tune-seeds", opts.tune_seeds as u64, 0, MAX_SEEDS)?;
+    if let Some(s) = opts.sigma {
+        check_range("sigma", s, MIN_POSITIVE, MAX_SIGMA)?;
+    }
+    if let Some(d) = opts.fd_delta {
+        check_range("fd-delta", d, MIN_POSITIVE, MAX_SIZE)?;
+    }
+    check_threads(opts.threads)?;
     if opts.policies.is_empty() || opts.tasks.is_empty() || opts.methods.is_empty() {
         bail!("nothing to compare: --policies, --tasks and --methods must not be empty");
     }
@@ -442,13 +480,39 @@ pub fn run(opts: &CompareOptions) -> Result<Staged> {
         }
     }
     // Budget checks that depend on the task (M versus K, budget versus M).
+    // And the memory the kept records take: every update of every run.
+    let mut records = 0u64;
+    let mut params = 0;
     for c in &configs {
         let task = task_of(&tasks, *c);
-        for budget in [opts.rollouts, tune_budget] {
+        params = params.max(task.num_params());
+        let mut per_update = [0u64; 2];
+        for (m, budget) in per_update.iter_mut().zip([opts.rollouts, tune_budget]) {
             let s = run_settings(opts, *c, None, 0, budget)?;
-            check_run(&s, task).with_context(|| c.name())?;
+            *m = check_run(&s, task).with_context(|| c.name())? as u64;
+            // Every thread holds one batch at a time.
+            check_batch_memory(
+                "batch",
+                *m,
+                effective_threads(opts.threads),
+                task.num_steps(),
+                task.num_params(),
+            )?;
         }
+        records = records.saturating_add(
+            (opts.seeds as u64).saturating_mul(opts.rollouts as u64 / per_update[0] + 1),
+        );
+        let points: u64 = arms_of(opts, &[*c])
+            .iter()
+            .map(|arm| first_points(opts, arm).len() as u64 + 2)
+            .sum();
+        records = records.saturating_add(
+            points
+                .saturating_mul(opts.tune_seeds as u64)
+                .saturating_mul(tune_budget as u64 / per_update[1] + 1),
+        );
     }
+    check_records(records, params)?;
     let (created, staging) = prepare_out(&opts.out)?;
     // A second signal ends compare at once: the staging folder goes with it.
     let cleanup = crate::signals::register_cleanup(staging.path());
@@ -770,7 +834,7 @@ fn compare_into(
 /// The checks `learn` makes before its first rollout: the method's options
 /// against the task, and the budget against its first update (asked of the
 /// method as the loop asks it).
-fn check_run(settings: &LearnSettings, task: &BenchmarkTask) -> Result<()> {
+fn check_run(settings: &LearnSettings, task: &BenchmarkTask) -> Result<usize> {
     let mut method = settings.method(Some(task.num_steps()))?;
     method.check(&Problem {
         num_params: task.num_params(),
@@ -788,5 +852,5 @@ fn check_run(settings: &LearnSettings, task: &BenchmarkTask) -> Result<()> {
     if budget < m {
         bail!("invalid option rollouts (budget): {budget} rollouts do not cover one update of {m}");
     }
-    Ok(())
+    Ok(m)
 }
