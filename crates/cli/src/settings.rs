@@ -54,7 +54,7 @@ pub struct LearnSettings {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub task: Option<TaskKind>,
     /// Learning method: the paper's fd, reinforce, gpomdp, enac, enac-tv, or
-    /// the parameter-space cmaes, pibb, power, pgpe [default: enac].
+    /// the parameter-space cmaes, pibb, power, pgpe, more [default: enac].
     #[arg(long, alias = "estimator", value_name = "METHOD")]
     #[serde(default, alias = "estimator", skip_serializing_if = "Option::is_none")]
     pub method: Option<String>,
@@ -236,7 +236,7 @@ pub fn step_kinds(method: MethodKind) -> &'static [StepKind] {
     match method {
         MethodKind::Paper(e) if e.is_natural() => &[StepKind::Kl, StepKind::Fixed],
         MethodKind::Paper(_) | MethodKind::Pgpe => &[StepKind::Fixed],
-        MethodKind::Cmaes | MethodKind::Pibb | MethodKind::Power => &[],
+        MethodKind::Cmaes | MethodKind::Pibb | MethodKind::Power | MethodKind::More => &[],
     }
 }
 

@@ -133,6 +133,11 @@ impl Cholesky {
         ok.then_some(Self { n, l })
     }
 
+    /// The factor L, column-major; only its lower triangle is meaningful.
+    pub(crate) fn factor(&self) -> &[f64] {
+        &self.l
+    }
+
     /// Solves A x = b in place.
     pub(crate) fn solve_in_place(&self, b: &mut [f64]) {
         debug_assert_eq!(b.len(), self.n);

@@ -1,5 +1,5 @@
 //! The tuned defaults of every method (the paper's five and the
-//! parameter-space cmaes, pibb, power, pgpe) on the four 1-DOF benchmarks:
+//! parameter-space cmaes, pibb, power, pgpe, more) on the four 1-DOF benchmarks:
 //! exploration σ (σ0), update rule and M chosen by `motorskill compare`'s
 //! grid search at the defaults (BENCHMARKS.md §1), as a typed table that
 //! `learn`, `compare` and library users share, and the method each row
@@ -10,6 +10,7 @@
 //! each); copy its `TUNED` table here.
 
 use motorskill_estimators::learn::cmaes::Cmaes;
+use motorskill_estimators::learn::more::More;
 use motorskill_estimators::learn::pgpe::Pgpe;
 use motorskill_estimators::learn::pibb::Pibb;
 use motorskill_estimators::learn::power::Power;
@@ -153,6 +154,14 @@ pub const TUNED: &[Tuned] = &[
         None,
         None,
     ),
+    tuned_with(
+        PolicyKind::Dmp,
+        TaskKind::Reach,
+        MethodKind::More,
+        10.0,
+        None,
+        None,
+    ),
     tuned(
         PolicyKind::Dmp,
         TaskKind::Via,
@@ -217,6 +226,14 @@ pub const TUNED: &[Tuned] = &[
         TaskKind::Via,
         MethodKind::Pgpe,
         1.0,
+        None,
+        None,
+    ),
+    tuned_with(
+        PolicyKind::Dmp,
+        TaskKind::Via,
+        MethodKind::More,
+        3.0,
         None,
         None,
     ),
@@ -288,6 +305,14 @@ pub const TUNED: &[Tuned] = &[
         None,
         None,
     ),
+    tuned_with(
+        PolicyKind::Spline,
+        TaskKind::Reach,
+        MethodKind::More,
+        0.03,
+        None,
+        None,
+    ),
     tuned(
         PolicyKind::Spline,
         TaskKind::Via,
@@ -352,6 +377,14 @@ pub const TUNED: &[Tuned] = &[
         TaskKind::Via,
         MethodKind::Pgpe,
         0.1,
+        None,
+        None,
+    ),
+    tuned_with(
+        PolicyKind::Spline,
+        TaskKind::Via,
+        MethodKind::More,
+        0.03,
         None,
         None,
     ),
@@ -431,7 +464,7 @@ pub fn tuned_method(row: &Tuned) -> Result<Box<dyn Method>, BuildError> {
 /// An error building a method from a row or from settings.
 pub type BuildError = Box<dyn std::error::Error + Send + Sync>;
 
-/// A parameter-space method (cmaes, pibb, power, pgpe) with initial
+/// A parameter-space method (cmaes, pibb, power, pgpe, more) with initial
 /// exploration σ0, `batch` samples per update (`None`: the method's
 /// default) and, for pgpe, its step rule (a fixed learning rate; `None`:
 /// its default).
@@ -489,6 +522,14 @@ pub fn parameter_space_method(
                             .into(),
                     );
                 }
+            }
+            Box::new(m)
+        }
+        MethodKind::More => {
+            no_step("more")?;
+            let mut m = More::new(sigma0);
+            if let Some(n) = batch {
+                m = m.population(n);
             }
             Box::new(m)
         }

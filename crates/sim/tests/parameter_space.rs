@@ -1,4 +1,4 @@
-//! The parameter-space methods (cmaes, pibb, power, pgpe) on the 1-DOF
+//! The parameter-space methods (cmaes, pibb, power, pgpe, more) on the 1-DOF
 //! benchmarks: CMA-ES behaves like the reference implementation on DMP
 //! reach, every tuned method converges, the project's best method beats the
 //! project's CMA-ES on every benchmark (BENCHMARKS.md §1), and results do not
@@ -71,12 +71,11 @@ fn default_cmaes_reaches_dmp_reach_gaps_as_the_reference() {
 
 /// The tuned rows of the parameter-space methods (compare's grid search,
 /// `crates/sim/src/tuned.rs`) against the tuned CMA-ES, as BENCHMARKS.md §1.2
-/// states them: CMA-ES and pgpe reach gap 1e-3 on every benchmark (so
-/// the spline benchmarks are learned); to gap 1e-2 the best of pgpe, pibb and
-/// power is faster than CMA-ES on all four; to 1e-3 it is faster on dmp via
-/// and spline reach, while CMA-ES stays ahead on dmp reach and spline via
-/// (the "best method beats CMA-ES at both gaps on all four" holds on
-/// two of the four).
+/// states them: CMA-ES, pgpe and more reach gap 1e-3 on every benchmark (so
+/// the spline benchmarks are learned); the best of pgpe, pibb, power and
+/// more is faster than CMA-ES to gap 1e-2 and to gap 1e-3 on all four, and
+/// more alone is, at both gaps, on all but dmp via (where power is first to
+/// 1e-2).
 #[test]
 fn parameter_space_methods_against_tuned_cmaes() {
     let mut faster_to_1e3 = Vec::new();
@@ -87,13 +86,28 @@ fn parameter_space_methods_against_tuned_cmaes() {
             medians(|s| rollouts_to_gaps(&t, tuned_method(row).unwrap().as_mut(), s))
         };
         let cmaes = run(MethodKind::Cmaes);
-        let others: Vec<(f64, f64)> = [MethodKind::Pgpe, MethodKind::Pibb, MethodKind::Power]
-            .into_iter()
-            .map(run)
-            .collect();
-        let pgpe = others[0];
+        let others: Vec<(f64, f64)> = [
+            MethodKind::Pgpe,
+            MethodKind::Pibb,
+            MethodKind::Power,
+            MethodKind::More,
+        ]
+        .into_iter()
+        .map(run)
+        .collect();
+        let (pgpe, more) = (others[0], others[3]);
         assert!(cmaes.1.is_finite(), "{policy} {kind}: cmaes {cmaes:?}");
         assert!(pgpe.1.is_finite(), "{policy} {kind}: pgpe {pgpe:?}");
+        assert!(
+            more.1 < cmaes.1,
+            "{policy} {kind}: more {more:?}, cmaes {cmaes:?}"
+        );
+        if (policy, kind) != (PolicyKind::Dmp, TaskKind::Via) {
+            assert!(
+                more.0 < cmaes.0,
+                "{policy} {kind}: more {more:?}, cmaes {cmaes:?}"
+            );
+        }
         let best2 = others.iter().map(|o| o.0).fold(f64::INFINITY, f64::min);
         let best3 = others.iter().map(|o| o.1).fold(f64::INFINITY, f64::min);
         assert!(
@@ -104,7 +118,10 @@ fn parameter_space_methods_against_tuned_cmaes() {
             faster_to_1e3.push(format!("{policy} {kind}"));
         }
     }
-    assert_eq!(faster_to_1e3, ["dmp via", "spline reach"]);
+    assert_eq!(
+        faster_to_1e3,
+        ["dmp reach", "dmp via", "spline reach", "spline via"]
+    );
 }
 
 /// Same seed, same result, whatever the number of threads, for every new

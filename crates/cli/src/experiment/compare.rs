@@ -25,7 +25,7 @@
 //!   beyond it (up to three times, within 10⁻¹⁰ … 10² for α and 10⁻³ … 10⁶
 //!   for ε); then the two neighbours 3·10^(k−1) and 3·10^k of the best
 //!   decade 10^k are tried;
-//! * for the parameter-space methods (cmaes, pibb, power, pgpe) only the
+//! * for the parameter-space methods (cmaes, pibb, power, pgpe, more) only the
 //!   initial exploration σ0, on the same kind of line: 10⁻² … 10 by decades,
 //!   extended within 10⁻⁵ … 10³, then refined (pgpe's learning rate is
 //!   dimensionless and stays at its default);

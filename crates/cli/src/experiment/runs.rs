@@ -171,7 +171,7 @@ fn default_batch(method: MethodKind) -> Option<usize> {
         MethodKind::Pgpe => {
             Some(motorskill_estimators::learn::pgpe::Pgpe::new(1.0).rollouts_per_update())
         }
-        MethodKind::Cmaes | MethodKind::Pibb | MethodKind::Power => None,
+        MethodKind::Cmaes | MethodKind::Pibb | MethodKind::Power | MethodKind::More => None,
     }
 }
 

@@ -39,7 +39,7 @@ pub fn batch_grid(method: MethodKind) -> Vec<usize> {
     match method {
         MethodKind::Paper(_) => BATCH_GRID.to_vec(),
         MethodKind::Pgpe => vec![8, 16],
-        MethodKind::Cmaes | MethodKind::Pibb | MethodKind::Power => Vec::new(),
+        MethodKind::Cmaes | MethodKind::Pibb | MethodKind::Power | MethodKind::More => Vec::new(),
     }
 }
 

@@ -1,6 +1,6 @@
 //! The learning methods by name: the paper's five estimators (Tables 2–6)
 //! and the parameter-space methods that followed them (CMA-ES, PI^BB,
-//! PoWER, PGPE), as `learn --method`, `compare --methods` and the tuned
+//! PoWER, PGPE, MORE), as `learn --method`, `compare --methods` and the tuned
 //! table name them.
 
 use std::fmt;
@@ -22,6 +22,9 @@ pub enum MethodKind {
     /// `pgpe`: PGPE (Sehnke et al. 2010), a policy gradient with exploration
     /// in parameter space.
     Pgpe,
+    /// `more`: MORE (Abdolmaleki et al. 2015), a KL-bounded search
+    /// distribution update on a quadratic model of the return.
+    More,
 }
 
 impl MethodKind {
@@ -35,15 +38,16 @@ impl MethodKind {
     ];
 
     /// The methods that explore in parameter space (no noise on the actions).
-    pub const PARAMETER_SPACE: [MethodKind; 4] = [
+    pub const PARAMETER_SPACE: [MethodKind; 5] = [
         MethodKind::Cmaes,
         MethodKind::Pibb,
         MethodKind::Power,
         MethodKind::Pgpe,
+        MethodKind::More,
     ];
 
-    /// All nine: the paper's five, then the parameter-space four.
-    pub const ALL: [MethodKind; 9] = [
+    /// All ten: the paper's five, then the parameter-space five.
+    pub const ALL: [MethodKind; 10] = [
         MethodKind::Paper(EstimatorKind::Fd),
         MethodKind::Paper(EstimatorKind::Reinforce),
         MethodKind::Paper(EstimatorKind::Gpomdp),
@@ -53,6 +57,7 @@ impl MethodKind {
         MethodKind::Pibb,
         MethodKind::Power,
         MethodKind::Pgpe,
+        MethodKind::More,
     ];
 
     /// The command-line name.
@@ -64,6 +69,7 @@ impl MethodKind {
             MethodKind::Pibb => "pibb",
             MethodKind::Power => "power",
             MethodKind::Pgpe => "pgpe",
+            MethodKind::More => "more",
         }
     }
 
@@ -112,7 +118,7 @@ impl fmt::Display for MethodKind {
 /// An unknown method name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "unknown method `{name}` (expected one of fd, reinforce, gpomdp, enac, enac-tv, cmaes, pibb, power, pgpe)"
+    "unknown method `{name}` (expected one of fd, reinforce, gpomdp, enac, enac-tv, cmaes, pibb, power, pgpe, more)"
 )]
 pub struct ParseMethodKindError {
     /// The rejected name.

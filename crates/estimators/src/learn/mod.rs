@@ -57,6 +57,7 @@ pub mod cmaes;
 mod finite_difference;
 mod kind;
 mod method;
+pub mod more;
 pub mod pgpe;
 pub mod pibb;
 mod policy_gradient;
