@@ -168,11 +168,18 @@ fn exit_now(signal: Signal, first: bool) -> ! {
     let signal = received().unwrap_or(signal);
     {
         let mut registry = registry();
-        for (_, path) in registry.paths.drain(..) {
-            if path.is_dir() {
-                let _ = std::fs::remove_dir_all(&path);
-            } else {
-                let _ = std::fs::remove_file(&path);
+        // Newest first: a staging folder before the folder it lies in.
+        for (_, path, kind) in registry.paths.drain(..).rev() {
+            match kind {
+                Kind::Tree if path.is_dir() => {
+                    let _ = std::fs::remove_dir_all(&path);
+                }
+                Kind::Tree => {
+                    let _ = std::fs::remove_file(&path);
+                }
+                Kind::EmptyDir => {
+                    let _ = std::fs::remove_dir(&path);
+                }
             }
         }
     }
@@ -207,13 +214,22 @@ fn raw_stderr(bytes: &[u8]) {
 /// The files to remove on an immediate exit.
 #[derive(Default)]
 pub struct Registry {
-    paths: Vec<(u64, PathBuf)>,
+    paths: Vec<(u64, PathBuf, Kind)>,
+}
+
+/// How a registered path is removed.
+#[derive(Debug, Clone, Copy)]
+enum Kind {
+    /// A file, or a folder with its contents.
+    Tree,
+    /// A folder, only if it is empty.
+    EmptyDir,
 }
 
 impl Registry {
     /// Forgets the file of `token` (it was renamed into place or removed).
     pub fn forget(&mut self, token: CleanupToken) {
-        self.paths.retain(|(id, _)| *id != token.0);
+        self.paths.retain(|(id, _, _)| *id != token.0);
     }
 }
 
@@ -234,8 +250,18 @@ pub struct CleanupToken(u64);
 /// folder (removed with its contents) to remove if the process exits at
 /// once on a signal.
 pub fn register_cleanup(path: &Path) -> CleanupToken {
+    register(path, Kind::Tree)
+}
+
+/// Registers a folder the command created, removed on an immediate exit
+/// only if it is still empty.
+pub fn register_empty_dir_cleanup(path: &Path) -> CleanupToken {
+    register(path, Kind::EmptyDir)
+}
+
+fn register(path: &Path, kind: Kind) -> CleanupToken {
     let id = NEXT_TOKEN.fetch_add(1, Ordering::Relaxed);
-    registry().paths.push((id, path.to_path_buf()));
+    registry().paths.push((id, path.to_path_buf(), kind));
     CleanupToken(id)
 }
 
@@ -261,8 +287,8 @@ mod tests {
     #[test]
     fn registered_files_can_be_forgotten() {
         let t = register_cleanup(Path::new("/nonexistent/a"));
-        assert!(registry().paths.iter().any(|(id, _)| *id == t.0));
+        assert!(registry().paths.iter().any(|(id, _, _)| *id == t.0));
         forget_cleanup(t);
-        assert!(!registry().paths.iter().any(|(id, _)| *id == t.0));
+        assert!(!registry().paths.iter().any(|(id, _, _)| *id == t.0));
     }
 }

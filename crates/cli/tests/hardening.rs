@@ -889,6 +889,37 @@ fn compare_interrupted_beside_a_finished_one_keeps_the_finished_one() {
 }
 
 #[test]
+fn compare_second_signal_exits_at_once_and_leaves_no_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("cmp");
+    let child = spawn(&[
+        "compare",
+        "--seeds",
+        "3",
+        "--rollouts",
+        "2000000",
+        "--tune-seeds",
+        "0",
+        "--policies",
+        "dmp",
+        "--tasks",
+        "reach",
+        "--methods",
+        "enac",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    wait_for(|| out_dir.exists(), 20.0);
+    std::thread::sleep(Duration::from_millis(300));
+    kill(&child, "HUP");
+    kill(&child, "TERM");
+    let out = child.wait_with_output().unwrap();
+    let err = one_line(&out, 129, "compare, SIGHUP then SIGTERM");
+    assert!(err.contains("twice"), "{err}");
+    assert!(!out_dir.exists(), "{:?}", files_in(&out_dir));
+}
+
+#[test]
 fn also_seen_compare_out_reuse_does_not_mix_runs() {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().join("cmp");

@@ -514,7 +514,11 @@ pub fn run(opts: &CompareOptions) -> Result<Staged> {
     }
     check_records(records, params)?;
     let (created, staging) = prepare_out(&opts.out)?;
-    // A second signal ends compare at once: the staging folder goes with it.
+    // A second signal ends compare at once: the staging folder goes with it,
+    // and the output folder if this run created it and it is still empty.
+    if created {
+        crate::signals::register_empty_dir_cleanup(&opts.out);
+    }
     let cleanup = crate::signals::register_cleanup(staging.path());
     let result = pool.install(|| compare_into(opts, &configs, &tasks, tune_budget, staging.path()));
     match result {
