@@ -59,14 +59,15 @@ fn small_compare_writes_every_output() {
             "cmaes",
             "pibb",
             "power",
-            "pgpe"
+            "pgpe",
+            "more"
         ]
     );
     for r in &rows {
         assert_eq!(r.len(), 14);
         assert_eq!((r[0], r[1], r[13]), ("dmp", "reach", "2"));
         let sigma: f64 = r[3].parse().unwrap();
-        let parameter_space = ["cmaes", "pibb", "power", "pgpe"].contains(&r[2]);
+        let parameter_space = ["cmaes", "pibb", "power", "pgpe", "more"].contains(&r[2]);
         if r[2] == "fd" {
             assert_eq!(sigma, 1.0, "fd does not explore: σ is not searched");
         } else if parameter_space {
@@ -91,7 +92,7 @@ fn small_compare_writes_every_output() {
         }
         let batches: &[usize] = match r[2] {
             "pgpe" => &[8, 16],
-            "cmaes" | "pibb" | "power" => &[],
+            "cmaes" | "pibb" | "power" | "more" => &[],
             _ => &[30, 60],
         };
         assert!(
@@ -139,9 +140,10 @@ fn small_compare_writes_every_output() {
             "pibb" => "Pibb",
             "power" => "Power",
             "pgpe" => "Pgpe",
+            "more" => "More",
             other => panic!("unknown method {other}"),
         };
-        let paper = !["Cmaes", "Pibb", "Power", "Pgpe"].contains(&method);
+        let paper = !["Cmaes", "Pibb", "Power", "Pgpe", "More"].contains(&method);
         let row = if paper && r[6].is_empty() {
             format!(
                 "    tuned(\n        PolicyKind::Dmp,\n        TaskKind::Reach,\n        EstimatorKind::{method},\n        {},\n        {step},\n    ),",

@@ -462,6 +462,14 @@ fn bad_input_is_one_line_exit_2_and_writes_nothing() {
             plain(&["learn", "--step-size", "-0.5"]),
             "invalid step-size",
         ),
+        (
+            plain(&["learn", "--method", "more", "--step", "fixed"]),
+            "more does not take it",
+        ),
+        (
+            plain(&["learn", "--method", "more", "--batch", "1"]),
+            "population",
+        ),
     ];
     for (args, needle) in &cases {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();

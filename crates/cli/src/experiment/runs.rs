@@ -57,9 +57,9 @@ pub struct CompareOptions {
     pub tasks: Vec<TaskKind>,
     /// Methods to compare (comma-separated): the paper's fd, reinforce,
     /// gpomdp, enac, enac-tv (Fig. 4) and the parameter-space cmaes, pibb,
-    /// power, pgpe (their own figure).
+    /// power, pgpe, more (their own figure).
     #[arg(long, alias = "estimators", value_delimiter = ',', value_parser = parse_method,
-          default_values = ["fd", "reinforce", "gpomdp", "enac", "enac-tv", "cmaes", "pibb", "power", "pgpe"])]
+          default_values = ["fd", "reinforce", "gpomdp", "enac", "enac-tv", "cmaes", "pibb", "power", "pgpe", "more"])]
     pub methods: Vec<MethodKind>,
     /// Tuning seeds of the step-size grid search (seeds 1000..1000+N); 0
     /// skips the search and uses the built-in tuned table of `learn`.
