@@ -309,7 +309,7 @@ pub const TUNED: &[Tuned] = &[
         PolicyKind::Spline,
         TaskKind::Reach,
         MethodKind::More,
-        0.03,
+        0.3,
         None,
         None,
     ),
