@@ -3,8 +3,8 @@
 //! options that do not fit are rejected before the first update.
 
 use motorskill_estimators::learn::{
-    BatchGrowth, LearnConfig, LearnError, LearnResult, PolicyGradient, Reuse, Sample, SigmaAnneal,
-    SnrStep, Task, TaskError, Trigger, learn,
+    BatchGrowth, FisherShrinkage, LearnConfig, LearnError, LearnResult, PolicyGradient, Reuse,
+    Sample, SigmaAnneal, SnrStep, Task, TaskError, Trigger, learn,
 };
 use motorskill_estimators::{Enac, Reinforce, StepRule};
 use motorskill_primitives::exploration::Exploration;
@@ -113,6 +113,13 @@ fn reuse_and_snr_step_still_learn_the_bowl() {
             factor: 0.5,
             min: 0.05,
         }),
+        plain().fisher_shrinkage(FisherShrinkage { lambda: 0.3 }),
+        plain()
+            .fisher_shrinkage(FisherShrinkage { lambda: 1.0 })
+            .reuse(Reuse {
+                batches: 3,
+                importance: true,
+            }),
     ] {
         let r = run(m, 300).unwrap();
         assert!(r.final_return > 0.05 * start, "{}", r.final_return);
@@ -132,6 +139,79 @@ fn options_that_do_not_fit_are_rejected() {
     let mut reinforce = PolicyGradient::new(Reinforce::new(), Exploration::white(0.3).unwrap())
         .rollouts(6)
         .snr_step(SnrStep::JamesStein);
+    let r = learn(
+        &Bowl,
+        &mut reinforce,
+        &LearnConfig::default().budget(60),
+        &mut [],
+    );
+    assert!(matches!(r, Err(LearnError::InvalidOption(o)) if o.name == "enac options"));
+}
+
+/// λ → 0 is Table 5's regression (the shrunk solve tends to the plain one),
+/// λ = 1 the inverse all-action Fisher times the likelihood-ratio gradient:
+/// on the bowl (scores e_k/σ² on their own step) the all-action Fisher is
+/// exactly diag(Σ_i e_{i,k}²/σ⁴), so the first update can be checked by hand.
+#[test]
+fn fisher_shrinkage_interpolates_between_table5_and_the_all_action_fisher() {
+    let first_delta = |m: PolicyGradient<Enac>| {
+        let r = run(m, 6).unwrap();
+        r.theta
+    };
+    let table5 = first_delta(plain());
+    let tiny = first_delta(plain().fisher_shrinkage(FisherShrinkage { lambda: 1e-12 }));
+    for (a, b) in table5.iter().zip(&tiny) {
+        assert!(
+            (a - b).abs() < 1e-6 * (1.0 + a.abs()),
+            "{table5:?} vs {tiny:?}"
+        );
+    }
+    assert_ne!(table5, tiny, "the shrunk solve is a different computation");
+    // λ = 1 by hand: the same six rollouts (seed 3, iteration 1).
+    let full = first_delta(plain().fisher_shrinkage(FisherShrinkage { lambda: 1.0 }));
+    let s = 0.3;
+    let mut e = [[0.0; 3]; 6];
+    for (m, em) in e.iter_mut().enumerate() {
+        let mut rng = motorskill_estimators::learn::rollout_rng(3, 1, m as u32);
+        for ek in em.iter_mut() {
+            *ek = s * <StandardNormal as Distribution<f64>>::sample(&StandardNormal, &mut rng);
+        }
+    }
+    let ret: Vec<f64> = e
+        .iter()
+        .map(|em| em.iter().map(|ek| -(ek - 1.0).powi(2)).sum())
+        .collect();
+    let rbar = ret.iter().sum::<f64>() / 6.0;
+    for k in 0..3 {
+        let t: Vec<f64> = e.iter().map(|em| em[k] / (s * s)).collect();
+        let tbar = t.iter().sum::<f64>() / 6.0;
+        let g: f64 = t
+            .iter()
+            .zip(&ret)
+            .map(|(t, r)| (t - tbar) * (r - rbar))
+            .sum();
+        let phi: f64 = t.iter().map(|t| t * t).sum();
+        let w = g / phi;
+        assert!(
+            (full[k] - w).abs() < 1e-12 * (1.0 + w.abs()),
+            "{k}: {} vs {w}",
+            full[k]
+        );
+    }
+}
+
+#[test]
+fn fisher_shrinkage_outside_0_1_or_on_another_estimator_is_rejected() {
+    for lambda in [0.0, 1.5, f64::NAN] {
+        let r = run(plain().fisher_shrinkage(FisherShrinkage { lambda }), 60);
+        assert!(
+            matches!(&r, Err(LearnError::InvalidOption(o)) if o.name == "fisher-shrinkage"),
+            "{lambda}: {r:?}"
+        );
+    }
+    let mut reinforce = PolicyGradient::new(Reinforce::new(), Exploration::white(0.3).unwrap())
+        .rollouts(6)
+        .fisher_shrinkage(FisherShrinkage { lambda: 0.3 });
     let r = learn(
         &Bowl,
         &mut reinforce,

@@ -75,7 +75,7 @@ pub use finite_difference::FdMethod;
 pub use kind::{MethodKind, ParseMethodKindError};
 pub use method::{Batch, InvalidOption, Method, Problem, Request, Update};
 pub use policy_gradient::PolicyGradient;
-pub use schedule::{BatchGrowth, Reuse, S2_MEMORY, SigmaAnneal, SnrStep, Trigger};
+pub use schedule::{BatchGrowth, FisherShrinkage, Reuse, S2_MEMORY, SigmaAnneal, SnrStep, Trigger};
 pub use task::{Extras, Sample, Task, TaskError};
 
 use crate::linalg::norm2;

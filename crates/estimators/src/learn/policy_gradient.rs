@@ -7,8 +7,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::method::{Batch, InvalidOption, Method, Problem, Request, Update};
 use super::schedule::{
-    BatchGrowth, Reuse, Schedule, ScheduleState, SigmaAnneal, SnrStep, Stored, fit,
-    importance_weights,
+    BatchGrowth, FisherShrinkage, Reuse, Schedule, ScheduleState, Shrink, SigmaAnneal, SnrStep,
+    Stored, all_action_terms, fit, importance_weights,
 };
 use crate::{EstimatorError, EstimatorKind, Fisher, GradientEstimator, StepRule};
 
@@ -40,7 +40,11 @@ use crate::{EstimatorError, EstimatorKind, Fisher, GradientEstimator, StepRule};
 /// [`batch_growth`](Self::batch_growth) grows M when the noise dominates,
 /// [`snr_step`](Self::snr_step) shrinks the step by the signal-to-noise
 /// ratio, [`reuse`](Self::reuse) adds the recent batches with importance
-/// weights, [`sigma_anneal`](Self::sigma_anneal) shrinks the exploration.
+/// weights, [`sigma_anneal`](Self::sigma_anneal) shrinks the exploration,
+/// [`fisher_shrinkage`](Self::fisher_shrinkage) solves the regression with
+/// its Fisher matrix shrunk towards the all-action estimate (the option that
+/// reaches gap 1e-3 on DMP reach in a median 1 455 rollouts against plain
+/// eNAC's 6 090, BENCHMARKS.md §1.2).
 /// ```
 /// use motorskill_estimators::learn::{BatchGrowth, PolicyGradient, SnrStep, Trigger};
 /// use motorskill_estimators::{Enac, StepRule};
@@ -111,6 +115,27 @@ impl<E: GradientEstimator> PolicyGradient<E> {
     #[must_use]
     pub fn reuse(mut self, reuse: Reuse) -> Self {
         self.schedule.reuse = Some(reuse);
+        self
+    }
+
+    /// The regression's Fisher matrix shrunk towards the all-action Fisher
+    /// estimate Σ_i Σ_k ψ_kψ_kᵀ (Eqs. 33, 38): w = ((1 − λ)F̃ + λΦ)⁻¹g̃ in
+    /// place of Table 5's w = F̃⁻¹g̃ ([`FisherShrinkage`]); eNAC (Table 5) only.
+    ///
+    /// ```
+    /// use motorskill_estimators::learn::{FisherShrinkage, PolicyGradient};
+    /// use motorskill_estimators::{Enac, StepRule};
+    /// use motorskill_primitives::exploration::Exploration;
+    ///
+    /// let enac = PolicyGradient::new(Enac::new(), Exploration::white(0.3).unwrap())
+    ///     .rollouts(15)
+    ///     .step(StepRule::Fixed { alpha: 1.0 })
+    ///     .fisher_shrinkage(FisherShrinkage { lambda: 0.3 });
+    /// assert_eq!(enac.rollouts_per_update(), 15);
+    /// ```
+    #[must_use]
+    pub fn fisher_shrinkage(mut self, shrinkage: FisherShrinkage) -> Self {
+        self.schedule.shrinkage = Some(shrinkage);
         self
     }
 
@@ -213,6 +238,8 @@ impl<E: GradientEstimator> PolicyGradient<E> {
             Some("the convergence options need a task without per-DOF blocks")
         } else if self.schedule.reuse.is_some() && kind != EstimatorKind::Enac {
             Some("reuse needs the constant-baseline eNAC (Table 5)")
+        } else if self.schedule.shrinkage.is_some() && kind != EstimatorKind::Enac {
+            Some("fisher shrinkage needs the constant-baseline eNAC (Table 5)")
         } else {
             None
         };
@@ -235,9 +262,16 @@ impl<E: GradientEstimator> PolicyGradient<E> {
         let k = batch.num_params();
         let sigma = self.next_exploration.sigma();
         let ones = vec![1.0; batch.len()];
+        let shrinkage = self.schedule.shrinkage;
+        let terms = if shrinkage.is_some() {
+            all_action_terms(batch)
+        } else {
+            Vec::new()
+        };
         let (gradient, fisher, fitted) = if let Some(reuse) = self.schedule.reuse {
             let mut parts: Vec<(&[f64], &[f64], Vec<f64>)> =
                 vec![(batch.score_sums(), batch.returns(), ones)];
+            let mut part_terms: Vec<&[f64]> = vec![&terms];
             for old in self.state.history.iter().rev().take(reuse.batches - 1) {
                 if old.sigma != sigma {
                     continue;
@@ -248,13 +282,30 @@ impl<E: GradientEstimator> PolicyGradient<E> {
                     vec![1.0; old.returns.len()]
                 };
                 parts.push((&old.sums, &old.returns, weights));
+                part_terms.push(&old.fisher_terms);
             }
-            let fitted = fit(&parts, k)?;
+            let shrink = shrinkage.map(|s| Shrink {
+                lambda: s.lambda,
+                terms: part_terms,
+            });
+            let fitted = fit(&parts, k, shrink.as_ref())?;
+            let fisher = Fisher::new(k, fitted.fisher.clone())?;
+            (fitted.w.clone(), Some(fisher), fitted)
+        } else if let Some(s) = shrinkage {
+            let shrink = Shrink {
+                lambda: s.lambda,
+                terms: vec![&terms],
+            };
+            let fitted = fit(
+                &[(batch.score_sums(), batch.returns(), ones)],
+                k,
+                Some(&shrink),
+            )?;
             let fisher = Fisher::new(k, fitted.fisher.clone())?;
             (fitted.w.clone(), Some(fisher), fitted)
         } else {
             let estimate = self.estimator.estimate(batch)?;
-            let fitted = fit(&[(batch.score_sums(), batch.returns(), ones)], k)?;
+            let fitted = fit(&[(batch.score_sums(), batch.returns(), ones)], k, None)?;
             (estimate.gradient, estimate.fisher, fitted)
         };
         let z = self.state.observe(&fitted, k);
@@ -271,6 +322,7 @@ impl<E: GradientEstimator> PolicyGradient<E> {
                 sigma,
                 sums: batch.score_sums().to_vec(),
                 returns: batch.returns().to_vec(),
+                fisher_terms: terms,
             });
             while self.state.history.len() > reuse.batches - 1 {
                 self.state.history.pop_front();

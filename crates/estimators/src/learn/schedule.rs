@@ -1,8 +1,9 @@
 //! Options that bring the action-space eNAC (Table 5) closer to exact
 //! natural ascent once the noise of its estimate dominates: a growing batch,
 //! a step shrunk by the estimate's signal-to-noise ratio, reuse of recent
-//! batches with importance weights, and annealing of the exploration σ.
-//! All are off by default; [`PolicyGradient`](super::PolicyGradient) takes
+//! batches with importance weights, annealing of the exploration σ, and
+//! shrinkage of the regression's Fisher matrix towards the all-action
+//! Fisher estimate ([`FisherShrinkage`]). All are off by default; [`PolicyGradient`](super::PolicyGradient) takes
 //! them as builder options.
 //!
 //! # The noise of the estimate
@@ -130,6 +131,39 @@ pub struct Reuse {
     pub importance: bool,
 }
 
+/// Shrinkage of the Fisher matrix of the eNAC regression (Eq. 45) towards
+/// the all-action Fisher estimate.
+///
+/// Table 5 solves w = F̃⁻¹ g̃ with the centred sums F̃ = Σ_i T̃_iT̃_iᵀ and
+/// g̃ = Σ_i T̃_i R_i of the M score sums T_i = Σ_k ψ_k (T̃_i = T_i − T̄,
+/// the least-squares form of Eqs. 44–47). F̃/M is an unbiased estimate of
+/// the path Fisher matrix (Eqs. 33, 38), but one built from M outer
+/// products of K-vectors: for M = 15 and K = 10 its smallest eigenvalues
+/// are a small fraction of the true ones, and the solve amplifies the
+/// regression noise along them (the inverse of a Wishart matrix with
+/// M − 1 degrees of freedom has mean F⁻¹/(M − K − 2), five times the
+/// F⁻¹/M of a known Fisher matrix). The same rollouts carry a far better
+/// Fisher estimate, the all-action sum Φ = Σ_i Σ_k ψ_{i,k}ψ_{i,k}ᵀ, whose
+/// mean is the same matrix because the per-step scores have zero mean
+/// given the past (E[ψ_kψ_lᵀ] = 0 for k ≠ l; Eq. 38's sum over steps).
+/// With this option the solve uses the convex combination
+///
+/// F_λ = (1 − λ) F̃ + λ Φ,   w = F_λ⁻¹ g̃,
+///
+/// λ = 0 being Table 5 and λ = 1 the vanilla likelihood-ratio gradient with
+/// a constant baseline, premultiplied by the inverse all-action Fisher
+/// (F⁻¹∇J, Eq. 34, with F estimated by Eq. 38). In between, F_λ keeps the
+/// regression's removal of the part of the return that is linear in the
+/// scores and bounds the noise amplification (F_λ ⪰ λΦ). F_λ/M is also the
+/// Fisher matrix the step rule sees (the KL bound of Eq. 35). With
+/// [`Reuse`] every reused rollout adds its Φ term with its importance
+/// weight, so rollouts keep the per-step scores of their batch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FisherShrinkage {
+    /// λ in (0, 1].
+    pub lambda: f64,
+}
+
 /// The options together; everything off by default.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(super) struct Schedule {
@@ -137,6 +171,7 @@ pub(super) struct Schedule {
     pub(super) snr_step: Option<SnrStep>,
     pub(super) reuse: Option<Reuse>,
     pub(super) anneal: Option<SigmaAnneal>,
+    pub(super) shrinkage: Option<FisherShrinkage>,
 }
 
 impl Schedule {
@@ -184,6 +219,11 @@ impl Schedule {
         {
             return bad("sigma-anneal", "factor must be in (0, 1) and min > 0");
         }
+        if let Some(f) = self.shrinkage
+            && !(f.lambda > 0.0 && f.lambda <= 1.0)
+        {
+            return bad("fisher-shrinkage", "lambda must lie in (0, 1]");
+        }
         Ok(())
     }
 }
@@ -196,6 +236,8 @@ pub(super) struct Stored {
     /// Score sums T_i, M × K row-major.
     pub(super) sums: Vec<f64>,
     pub(super) returns: Vec<f64>,
+    /// All-action Fisher terms Σ_k ψ_kψ_kᵀ, M × K × K (only with [`FisherShrinkage`]).
+    pub(super) fisher_terms: Vec<f64>,
 }
 
 /// The state the options keep between updates.
@@ -219,7 +261,8 @@ pub(super) struct ScheduleState {
 pub(super) struct Fit {
     /// Natural gradient ŵ.
     pub(super) w: Vec<f64>,
-    /// A / Σω: the (centred) Fisher estimate, K × K column-major.
+    /// A / Σω: the (centred) Fisher estimate, K × K column-major (shrunk
+    /// with [`FisherShrinkage`]).
     pub(super) fisher: Vec<f64>,
     /// ŵᵀAŵ.
     explained: f64,
@@ -229,9 +272,37 @@ pub(super) struct Fit {
     dof: f64,
 }
 
+/// The all-action Fisher terms of a part and the weight λ of [`FisherShrinkage`].
+pub(super) struct Shrink<'a> {
+    pub(super) lambda: f64,
+    /// Per part, Σ_k ψ_kψ_kᵀ of each rollout (M_b × K × K).
+    pub(super) terms: Vec<&'a [f64]>,
+}
+
+/// The all-action Fisher terms Σ_k ψ_kψ_kᵀ of every rollout of `batch`, M × K × K.
+pub(super) fn all_action_terms(batch: &crate::RolloutBatch) -> Vec<f64> {
+    let k = batch.num_params();
+    let mut out = vec![0.0; batch.len() * k * k];
+    for (m, p) in out.chunks_exact_mut(k * k).enumerate() {
+        for psi in batch.scores(m).chunks_exact(k) {
+            for c in 0..k {
+                for row in 0..k {
+                    p[row + c * k] += psi[row] * psi[c];
+                }
+            }
+        }
+    }
+    out
+}
+
 /// Fits R_i = J0_b + T_iᵀw over `parts` (score sums M_b × K, returns,
-/// weights), each part with its own intercept.
-pub(super) fn fit(parts: &[(&[f64], &[f64], Vec<f64>)], k: usize) -> Result<Fit, EstimatorError> {
+/// weights), each part with its own intercept; with `shrink`, the solve
+/// uses (1 − λ)Σω T̃T̃ᵀ + λΣω Φ_i ([`FisherShrinkage`]).
+pub(super) fn fit(
+    parts: &[(&[f64], &[f64], Vec<f64>)],
+    k: usize,
+    shrink: Option<&Shrink<'_>>,
+) -> Result<Fit, EstimatorError> {
     let mut a = vec![0.0; k * k];
     let mut g = vec![0.0; k];
     let mut total = 0.0;
@@ -273,8 +344,26 @@ pub(super) fn fit(parts: &[(&[f64], &[f64], Vec<f64>)], k: usize) -> Result<Fit,
             a[c + row * k] = a[row + c * k];
         }
     }
-    let chol = Cholesky::new(&a, k).ok_or(EstimatorError::SingularMatrix {
-        matrix: "Σ ω T̃T̃ᵀ (reused regression, Eq. 45)",
+    // The matrix of the solve: the regression's, or its shrunk form.
+    let solve_matrix = match shrink {
+        None => a.clone(),
+        Some(sh) => {
+            let mut p = vec![0.0; k * k];
+            for ((_, _, weights), terms) in parts.iter().zip(&sh.terms) {
+                for (om, t) in weights.iter().zip(terms.chunks_exact(k * k)) {
+                    for (pv, tv) in p.iter_mut().zip(t) {
+                        *pv += om * tv;
+                    }
+                }
+            }
+            a.iter()
+                .zip(&p)
+                .map(|(av, pv)| (1.0 - sh.lambda) * av + sh.lambda * pv)
+                .collect()
+        }
+    };
+    let chol = Cholesky::new(&solve_matrix, k).ok_or(EstimatorError::SingularMatrix {
+        matrix: "Σ ω T̃T̃ᵀ (reused or shrunk regression, Eq. 45)",
     })?;
     let mut w = g;
     chol.solve_in_place(&mut w);
@@ -292,7 +381,7 @@ pub(super) fn fit(parts: &[(&[f64], &[f64], Vec<f64>)], k: usize) -> Result<Fit,
             om * r * r
         })
         .sum();
-    let fisher = a.iter().map(|v| v / total).collect();
+    let fisher = solve_matrix.iter().map(|v| v / total).collect();
     Ok(Fit {
         w,
         fisher,
@@ -406,6 +495,7 @@ mod tests {
         let f = fit(
             &[(&a, &ra, vec![1.0; 4]), (&b, &rb, vec![0.5, 2.0, 1.0, 1.5])],
             2,
+            None,
         )
         .unwrap();
         assert!((f.w[0] - 2.0).abs() < 1e-12 && (f.w[1] + 1.0).abs() < 1e-12);
