@@ -7,7 +7,7 @@
 
 use anyhow::{Context, Result, bail};
 use motorskill_estimators::learn::{
-    FdMethod, LearnConfig, Method, MethodKind, PolicyGradient, Reuse, SnrStep,
+    FdMethod, FisherShrinkage, LearnConfig, Method, MethodKind, PolicyGradient, Reuse, SnrStep,
 };
 use motorskill_estimators::{
     Enac, EnacTv, EstimatorKind, Gpomdp, GradientEstimator, Regularization, Reinforce, StepRule,
@@ -127,6 +127,14 @@ pub struct LearnSettings {
     #[arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL")]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub snr_step: Option<bool>,
+    /// enac only: solve the regression with its Fisher matrix shrunk towards
+    /// the all-action estimate Σ_k ψ_kψ_kᵀ (Eqs. 33, 38),
+    /// w = ((1 − λ)F̃ + λΦ)⁻¹g̃, λ ∈ (0, 1]; 0.3 reaches gap 1e-3 on dmp
+    /// reach in a median 1 455 rollouts (BENCHMARKS.md §1.2)
+    /// [default: off, Table 5's F̃].
+    #[arg(long, value_name = "LAMBDA", allow_negative_numbers = true)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fisher_shrinkage: Option<f64>,
     /// Worker threads, 0 = all cores (results do not depend on it) [default: 0].
     #[arg(long, allow_negative_numbers = true)]
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -191,6 +199,7 @@ impl LearnSettings {
             reuse: o.reuse.or(self.reuse),
             importance: o.importance.or(self.importance),
             snr_step: o.snr_step.or(self.snr_step),
+            fisher_shrinkage: o.fisher_shrinkage.or(self.fisher_shrinkage),
             threads: o.threads.or(self.threads),
         }
     }
@@ -397,6 +406,7 @@ impl LearnSettings {
             reuse: p.reuse,
             importance: p.importance,
             snr_step: p.snr_step,
+            fisher_shrinkage: p.fisher_shrinkage,
             threads: Some(p.threads.unwrap_or(0)),
         };
         s.method(None)?;
@@ -447,6 +457,9 @@ impl LearnSettings {
                 );
             }
         }
+        if self.fisher_shrinkage.is_some() && kind != MethodKind::Paper(EstimatorKind::Enac) {
+            return Err(not_taken("fisher-shrinkage", kind, "enac"));
+        }
         let Some(estimator) = kind.estimator() else {
             if !(sigma.is_finite() && sigma > 0.0) {
                 bail!(
@@ -488,6 +501,16 @@ impl LearnSettings {
         if self.snr_step == Some(true) && !estimator.is_natural() {
             return Err(not_taken("snr-step", kind, "enac, enac-tv"));
         }
+        if let Some(lambda) = self.fisher_shrinkage {
+            if !(lambda > 0.0 && lambda <= 1.0) {
+                bail!("invalid option fisher-shrinkage {lambda}: must lie in (0, 1]");
+            }
+            if ridge > 0.0 {
+                bail!(
+                    "invalid option fisher-shrinkage: it replaces the Fisher solve that --ridge regularises; give one of them"
+                );
+            }
+        }
         if estimator == EstimatorKind::Fd {
             if step == StepKind::Kl {
                 bail!("invalid option step: fd has no Fisher matrix; use a fixed learning rate");
@@ -507,6 +530,9 @@ impl LearnSettings {
             importance: self.importance.unwrap_or(false),
         });
         let snr = (self.snr_step == Some(true)).then_some(SnrStep::Ratio);
+        let shrinkage = self
+            .fisher_shrinkage
+            .map(|lambda| FisherShrinkage { lambda });
         let pg = |e: Box<dyn GradientEstimator + Send + Sync>| -> Box<dyn Method> {
             let mut m = PolicyGradient::new(e, exploration)
                 .rollouts(batch)
@@ -516,6 +542,9 @@ impl LearnSettings {
             }
             if let Some(z) = snr {
                 m = m.snr_step(z);
+            }
+            if let Some(f) = shrinkage {
+                m = m.fisher_shrinkage(f);
             }
             Box::new(m)
         };
@@ -594,5 +623,33 @@ mod tests {
         };
         let s = p.resolve().unwrap();
         assert_eq!((s.step, s.step_size), (Some(other), Some(0.5)));
+    }
+
+    #[test]
+    fn fisher_shrinkage_is_for_enac_only_and_lies_in_0_1() {
+        let with = |method: &str, lambda: f64, ridge: Option<f64>| {
+            LearnSettings {
+                method: Some(method.into()),
+                fisher_shrinkage: Some(lambda),
+                ridge,
+                ..Default::default()
+            }
+            .resolve()
+        };
+        let s = with("enac", 0.3, None).unwrap();
+        assert_eq!(s.fisher_shrinkage, Some(0.3));
+        for m in ["reinforce", "enac-tv", "cmaes"] {
+            let err = with(m, 0.3, None).unwrap_err().to_string();
+            assert!(
+                err.contains("fisher-shrinkage") && err.contains("only enac"),
+                "{err}"
+            );
+        }
+        for bad in [0.0, -0.1, 1.5, f64::NAN] {
+            let err = with("enac", bad, None).unwrap_err().to_string();
+            assert!(err.contains("(0, 1]"), "{err}");
+        }
+        let err = with("enac", 0.3, Some(0.1)).unwrap_err().to_string();
+        assert!(err.contains("--ridge"), "{err}");
     }
 }
