@@ -136,16 +136,16 @@ pub struct Reuse {
 ///
 /// Table 5 solves w = F̃⁻¹ g̃ with the centred sums F̃ = Σ_i T̃_iT̃_iᵀ and
 /// g̃ = Σ_i T̃_i R_i of the M score sums T_i = Σ_k ψ_k (T̃_i = T_i − T̄,
-/// the least-squares form of Eqs. 44–47). F̃/M is an unbiased estimate of
-/// the path Fisher matrix (Eqs. 33, 38), but one built from M outer
-/// products of K-vectors: for M = 15 and K = 10 its smallest eigenvalues
+/// the least-squares form of Eqs. 44–47). F̃/(M − 1) is an unbiased
+/// estimate of the path Fisher matrix F (Eqs. 33, 38), but one built from M
+/// outer products of K-vectors: for M = 15 and K = 10 its smallest eigenvalues
 /// are a small fraction of the true ones, and the solve amplifies the
 /// regression noise along them (the inverse of a Wishart matrix with
 /// M − 1 degrees of freedom has mean F⁻¹/(M − K − 2), five times the
 /// F⁻¹/M of a known Fisher matrix). The same rollouts carry a far better
 /// Fisher estimate, the all-action sum Φ = Σ_i Σ_k ψ_{i,k}ψ_{i,k}ᵀ, whose
-/// mean is the same matrix because the per-step scores have zero mean
-/// given the past (E[ψ_kψ_lᵀ] = 0 for k ≠ l; Eq. 38's sum over steps).
+/// mean is M·F because the per-step scores have zero mean given the past
+/// (E\[ψ_kψ_lᵀ\] = 0 for k ≠ l; Eq. 38's sum over steps).
 /// With this option the solve uses the convex combination
 ///
 /// F_λ = (1 − λ) F̃ + λ Φ,   w = F_λ⁻¹ g̃,
