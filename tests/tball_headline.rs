@@ -1,47 +1,76 @@
-//! The T-ball headline: `tball --rollouts 300 --seed 0` sends the ball at
-//! least 4.5 m and keeps at least 90 % of the best swing it met, with the
-//! same summary for 1 and 2 worker threads (BENCHMARKS.md §2: the 5 m of
-//! the paper's Fig. 5 were reached only with the hand's inertia swapped, a
-//! rapier3d-urdf/parry fault fixed since).
+//! The T-ball headline (issue #14 item 1, BENCHMARKS.md §2.1):
+//! `tball --rollouts 300 --seed 0 --seeds 10 --json` with the default method
+//! sends the ball at least 5.0 m in the median over the ten seeds and at
+//! least 4.5 m on every seed, every seed ending with at least 90 % of the
+//! best swing it met; and seed 0's run gives the same summary with 1 worker
+//! thread as inside the ten-seed run with 2.
 
 mod common;
 
 use common::json_out;
 
-/// The issue's headline run, `tball --rollouts 300 --seed 0 --json`: the
-/// learned swing sends the ball at least 4.5 m (4.62 m on 2026-12-18),
-/// clearly further than the imitated one, holds 90 % of the best swing seen,
-/// and the summary is the same for 1 and 2 worker threads.
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// The issue's must-show run, and its seed 0 again with one thread.
 #[test]
-fn headline_run_learns_and_holds_for_any_thread_count() {
-    let run = |threads: &str| {
-        let mut v = json_out(&[
-            "tball",
-            "--rollouts",
-            "300",
-            "--seed",
-            "0",
-            "--json",
-            "--threads",
-            threads,
-        ]);
-        v.as_object_mut().unwrap().remove("elapsed_s");
-        v
-    };
-    let one = run("1");
-    let two = run("2");
-    assert_eq!(one, two, "summary depends on the thread count");
-    let imitation = one["imitation_distance"].as_f64().unwrap();
-    let learned = one["final_distance"].as_f64().unwrap();
-    assert_eq!(one["rollouts"], 300);
-    let best = one["best_distance"].as_f64().unwrap();
-    assert!(learned >= 4.5, "final distance {learned} m < 4.5 m");
+fn ten_seeds_reach_five_metres_and_hold_for_any_thread_count() {
+    let ten = json_out(&[
+        "tball",
+        "--rollouts",
+        "300",
+        "--seed",
+        "0",
+        "--seeds",
+        "10",
+        "--json",
+        "--threads",
+        "2",
+    ]);
+    let seeds = ten["seeds"].as_array().expect("one summary per seed");
+    assert_eq!(seeds.len(), 10);
+    let mut finals = Vec::new();
+    for s in seeds {
+        assert_eq!(s["rollouts"], 300);
+        let (seed, f, best) = (
+            s["seed"].as_u64().unwrap(),
+            s["final_distance"].as_f64().unwrap(),
+            s["best_distance"].as_f64().unwrap(),
+        );
+        assert!(f >= 4.5, "seed {seed}: final distance {f} m < 4.5 m");
+        assert!(
+            f >= 0.9 * best,
+            "seed {seed}: final {f} m below 90 % of the best {best} m"
+        );
+        finals.push(f);
+    }
+    let med = median(&finals);
+    assert!(med >= 5.0, "median final distance {med} m < 5.0 m");
+    let imitation = ten["imitation_distance"].as_f64().unwrap();
     assert!(
-        learned >= 0.9 * best,
-        "final {learned} m below 90 % of the best {best} m"
+        imitation < med - 1.0,
+        "imitation {imitation} m not clearly below {med} m"
     );
-    assert!(
-        imitation < learned - 1.0,
-        "imitation {imitation} m not clearly below {learned} m"
-    );
+
+    let mut one = json_out(&[
+        "tball",
+        "--rollouts",
+        "300",
+        "--seed",
+        "0",
+        "--json",
+        "--threads",
+        "1",
+    ]);
+    let obj = one.as_object_mut().unwrap();
+    obj.retain(|k, _| !(k.starts_with("imitation_") || k == "elapsed_s"));
+    assert_eq!(one, seeds[0], "seed 0 depends on the thread count");
 }

@@ -1187,7 +1187,15 @@ fn also_estimate_regularization_is_for_solving_estimators() {
 #[test]
 fn also_tball_fixed_step_needs_a_step_size() {
     error_line(
-        &["tball", "--step", "fixed", "--rollouts", "15"],
+        &[
+            "tball",
+            "--method",
+            "enac",
+            "--step",
+            "fixed",
+            "--rollouts",
+            "15",
+        ],
         "step-size",
     );
 }

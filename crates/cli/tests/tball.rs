@@ -82,11 +82,94 @@ fn bad_tball_input() {
     fails_with(&["tball", "--physics-dt", "0"], "physics_dt");
     fails_with(&["tball", "--physics-dt", "0.01"], "physics_dt");
     fails_with(&["tball", "--rollouts", "0"], "rollouts");
-    fails_with(&["tball", "--batch", "5"], "needs at least 11");
+    fails_with(
+        &["tball", "--method", "enac", "--batch", "5"],
+        "needs at least 11",
+    );
     fails_with(&["tball", "--sigma", "0"], "sigma");
     fails_with(&["tball", "--solver-iterations", "0"], "solver_iterations");
     fails_with(
         &["tball", "--log", &format!("{}/no/dir/t.mcap", d.display())],
         "cannot create log",
     );
+}
+
+/// `tball --method M` runs every method of the loop on the 70 weights (one
+/// update each, the smallest budget that covers it) and names it in the
+/// settings of its log.
+#[test]
+fn every_method_runs_on_the_tball() {
+    for (method, rollouts) in [
+        ("fd", "71"),
+        ("reinforce", "15"),
+        ("gpomdp", "15"),
+        ("enac", "15"),
+        ("enac-tv", "15"),
+        ("cmaes", "16"),
+        ("pibb", "10"),
+        ("power", "2"),
+        ("pgpe", "4"),
+        ("more", "15"),
+    ] {
+        let v = json_out(&[
+            "tball",
+            "--method",
+            method,
+            "--rollouts",
+            rollouts,
+            "--json",
+        ]);
+        assert_eq!(v["rollouts"].to_string(), rollouts, "{method}");
+        assert_eq!(v["iterations"], 1, "{method}");
+        assert!(v["final_distance"].is_number(), "{method}");
+        assert_eq!(v["theta"].as_array().unwrap().len(), 70, "{method}");
+    }
+}
+
+/// Options a method does not take are one-line errors (exit 2).
+#[test]
+fn options_a_method_does_not_take_are_refused() {
+    for (args, needle) in [
+        (
+            &["--method", "cmaes", "--step", "fixed"][..],
+            "invalid option step",
+        ),
+        (&["--method", "pibb", "--step-size", "0.1"], "step-size"),
+        (&["--method", "power", "--noise", "independent"], "noise"),
+        (
+            &["--method", "pgpe", "--joint-scales", "demo"],
+            "joint-scales",
+        ),
+        (&["--method", "pgpe", "--step", "kl"], "fixed learning rate"),
+        (
+            &["--method", "reinforce", "--step", "kl"],
+            "fixed learning rate",
+        ),
+        (
+            &["--method", "gpomdp", "--step-shrink", "none"],
+            "step-shrink",
+        ),
+        (&["--method", "enac-tv", "--grow-below", "2"], "grow-below"),
+        (&["--method", "fd", "--batch-max", "90"], "batch-max"),
+        (
+            &[
+                "--method",
+                "enac",
+                "--step",
+                "fixed",
+                "--step-size",
+                "1e-4",
+                "--step-shrink",
+                "snr",
+            ],
+            "step-shrink",
+        ),
+        (&["--method", "enac-tv", "--step", "fixed"], "step-size"),
+        (&["--method", "cmaes", "--sigma", "-1"], "sigma"),
+        (&["--method", "nes"], "unknown method"),
+    ] {
+        let mut all = vec!["tball", "--rollouts", "30"];
+        all.extend_from_slice(args);
+        fails_with(&all, needle);
+    }
 }

@@ -1,6 +1,7 @@
 //! `motorskill tball`: the robot experiment of Section 5.2 in simulation.
-//! Imitation of a demonstrated swing, then eNAC with a block-diagonal Fisher
-//! matrix until the ball flies far.
+//! Imitation of a demonstrated swing, then any learning method (`--method`;
+//! by default PI^BB, the paper's eNAC with a block-diagonal Fisher matrix
+//! with `--method enac`) until the ball flies far.
 //! The experiment's pieces are in [`crate::experiment::tball`].
 
 use std::io::IsTerminal;
@@ -10,17 +11,16 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use motorskill_estimators::learn::{LearnConfig, Method, PolicyGradient, Problem, Task};
-use motorskill_estimators::{Enac, StepRule};
-use motorskill_primitives::exploration::Exploration;
+use motorskill_estimators::learn::{LearnConfig, MethodKind, Problem, Task};
 use motorskill_primitives::rollout::NoiseSharing;
 use motorskill_sim::tball::{ARM7_URDF, TballConfig, TballSim};
 use motorskill_sim::tball_task::{JointScales, TballNoise, TballTask};
 
 use crate::experiment::tball::{
-    SeedReport, median_curve, run_seed, write_curve, write_swing_scenes,
+    SeedReport, run_seed, seed_curves, write_curves, write_swing_scenes,
 };
-use crate::experiment::tball_method::{Growth, StepShrink, TballEnac};
+use crate::experiment::tball_method::StepShrink;
+use crate::experiment::tball_methods::{MethodOptions, build, dof_weight_scales, resolve};
 use crate::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_count, check_range,
     check_threads,
@@ -28,7 +28,7 @@ use crate::limits::{
 use crate::log::RunLog;
 use crate::observers::interrupt_flag;
 use crate::output::check_writable;
-use crate::settings::StepKind;
+use crate::settings::{StepKind, parse_method};
 use crate::signals::Interrupted;
 use crate::util::init_threads;
 
@@ -38,37 +38,55 @@ pub struct TballArgs {
     /// Learning rollouts (trials) after imitation.
     #[arg(long, default_value_t = 300, allow_negative_numbers = true)]
     pub rollouts: usize,
-    /// Rollouts per eNAC update (at least 11: one block of 10 weights + J0).
-    #[arg(long, default_value_t = 15, allow_negative_numbers = true)]
-    pub batch: usize,
-    /// Exploration σ on the joint accelerations (rad/s²), one shared draw for all joints.
-    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
-    pub sigma: f64,
-    /// Update rule: kl (½ΔθᵀFΔθ = ε, Eq. 35) or fixed (θ ← θ + αw, Table 5).
-    #[arg(long, value_enum, default_value_t = StepKind::Kl)]
-    pub step: StepKind,
-    /// How the KL step shrinks with the estimate's noise: snr (each DOF's
-    /// step times (1 − 1/z)₊, z its regression's F statistic) or none (the
-    /// plain step of Eq. 35).
-    #[arg(long, value_enum, default_value_t = StepShrink::Snr)]
-    pub step_shrink: StepShrink,
-    /// Exploration noise across the joints: shared (one draw for all, the
-    /// paper's) or independent (one per joint).
-    #[arg(long, value_enum, default_value_t = NoiseArg::Shared)]
-    pub noise: NoiseArg,
-    /// Per-joint scales of σ: equal, or demo (each joint's RMS demonstrated
-    /// acceleration over the joints' quadratic mean).
-    #[arg(long, value_enum, default_value_t = ScalesArg::Equal)]
-    pub joint_scales: ScalesArg,
-    /// Double the batch after an update whose median statistic z is below
-    /// this (0 = never).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub grow_below: f64,
-    /// Largest batch with --grow-below.
-    #[arg(long, default_value_t = 60, allow_negative_numbers = true)]
-    pub batch_max: usize,
-    /// KL bound ε (kl) or learning rate α (fixed) of each natural-gradient
-    /// step [default: ε = 0.5 with kl; --step fixed needs it].
+    /// Learning method: the paper's fd, reinforce, gpomdp, enac, enac-tv or
+    /// the parameter-space cmaes, pibb, power, pgpe, more (these explore the DMP
+    /// weights in per-DOF scaled coordinates; see
+    /// `experiment::tball_methods`) [default: pibb, which beats the paper's
+    /// enac here: BENCHMARKS.md §2].
+    #[arg(long, value_parser = parse_method, value_name = "METHOD")]
+    pub method: Option<MethodKind>,
+    /// Rollouts per update (eNAC at least 11: one block of 10 weights + J0;
+    /// cmaes and pibb the population, power the new rollouts per update)
+    /// [default: 15; fd K + 1; cmaes, pibb, power, pgpe their own].
+    #[arg(long, allow_negative_numbers = true)]
+    pub batch: Option<usize>,
+    /// Exploration: σ on the joint accelerations (rad/s², one shared draw
+    /// for all joints) for the action-space methods; the initial σ0 of the
+    /// weight perturbations, in rad/s² RMS of the accelerations they cause,
+    /// for cmaes, pibb, power, pgpe; the perturbation size δ (same units) for
+    /// fd [default: 10; fd 20; cmaes, power, pgpe 5; pibb 2].
+    #[arg(long, allow_negative_numbers = true)]
+    pub sigma: Option<f64>,
+    /// Update rule: kl (½ΔθᵀFΔθ = ε, Eq. 35; enac, enac-tv) or fixed
+    /// (θ ← θ + αw, Table 5; fd, reinforce, gpomdp, pgpe too) [default: kl
+    /// for enac and enac-tv, fixed for the others that take one].
+    #[arg(long, value_enum)]
+    pub step: Option<StepKind>,
+    /// enac with --step kl: how the KL step shrinks with the estimate's
+    /// noise: snr (each DOF's step times (1 − 1/z)₊, z its regression's F
+    /// statistic) or none (the plain step of Eq. 35) [default: snr].
+    #[arg(long, value_enum)]
+    pub step_shrink: Option<StepShrink>,
+    /// Action-space methods: exploration noise across the joints: shared
+    /// (one draw for all, the paper's) or independent (one per joint)
+    /// [default: shared].
+    #[arg(long, value_enum)]
+    pub noise: Option<NoiseArg>,
+    /// Action-space methods: per-joint scales of σ: equal, or demo (each
+    /// joint's RMS demonstrated acceleration over the joints' quadratic
+    /// mean) [default: equal].
+    #[arg(long, value_enum)]
+    pub joint_scales: Option<ScalesArg>,
+    /// enac with --step kl: double the batch after an update whose median
+    /// statistic z is below this (0 = never) [default: 0].
+    #[arg(long, allow_negative_numbers = true)]
+    pub grow_below: Option<f64>,
+    /// enac with --grow-below: largest batch [default: 60].
+    #[arg(long, allow_negative_numbers = true)]
+    pub batch_max: Option<usize>,
+    /// KL bound ε (kl) or learning rate α (fixed) of each step [default per
+    /// method: enac, enac-tv ε = 0.5; reinforce, gpomdp α = 3e-3; fd α =
+    /// 0.1; pgpe α = 1; --step fixed on enac needs it].
     #[arg(long, allow_negative_numbers = true)]
     pub step_size: Option<f64>,
     /// Seed of every random stream (the first seed with --seeds).
@@ -78,8 +96,10 @@ pub struct TballArgs {
     /// distance curve.
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub seeds: usize,
-    /// Write the distance-against-rollouts curve (median and range over the
-    /// seeds) as tball_curve.{svg,png,csv} into DIR.
+    /// Write the noise-free distance and return against rollouts (median
+    /// and inter-quartile range over the seeds) as tball_curve.{svg,png}
+    /// (distance), tball_return.{svg,png} (return) and tball_curve.csv (both)
+    /// into DIR.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Worker threads, 0 = all cores (results do not depend on it).
@@ -175,15 +195,23 @@ fn check_counts(args: &TballArgs) -> Result<()> {
         bail!("invalid --seeds 0: at least one seed is needed");
     }
     check_count("rollouts", args.rollouts as u64, 1, MAX_TBALL_ROLLOUTS)?;
-    check_count("batch", args.batch as u64, 1, MAX_BATCH)?;
-    check_count("batch-max", args.batch_max as u64, 1, MAX_BATCH)?;
+    if let Some(b) = args.batch {
+        check_count("batch", b as u64, 1, MAX_BATCH)?;
+    }
+    if let Some(b) = args.batch_max {
+        check_count("batch-max", b as u64, 1, MAX_BATCH)?;
+    }
     check_count("seeds", args.seeds as u64, 1, MAX_TBALL_SEEDS)?;
     check_threads(args.threads)?;
-    check_range("sigma", args.sigma, MIN_POSITIVE, MAX_SIGMA)?;
+    if let Some(sigma) = args.sigma {
+        check_range("sigma", sigma, MIN_POSITIVE, MAX_SIGMA)?;
+    }
     if let Some(a) = args.step_size {
         check_range("step-size", a, MIN_POSITIVE, MAX_SIZE)?;
     }
-    check_range("grow-below", args.grow_below, 0.0, MAX_SIZE)?;
+    if let Some(g) = args.grow_below {
+        check_range("grow-below", g, 0.0, MAX_SIZE)?;
+    }
     if args.seed.checked_add(args.seeds as u64).is_none() {
         bail!(
             "invalid option seed: {} + {} seeds passes the largest seed {}",
@@ -192,13 +220,14 @@ fn check_counts(args: &TballArgs) -> Result<()> {
             u64::MAX
         );
     }
-    let updates = (args.seeds as u64) * (args.rollouts as u64 / args.batch.max(1) as u64 + 1);
+    // Without --batch: the smallest default batch (PoWER's 2 new rollouts).
+    let batch = args.batch.unwrap_or(2).max(1);
+    let updates = (args.seeds as u64) * (args.rollouts as u64 / batch as u64 + 1);
     if updates > MAX_TBALL_UPDATES {
         bail!(
-            "invalid options: {} seeds × {} rollouts make {updates} updates of {}, above the limit of {MAX_TBALL_UPDATES}",
+            "invalid options: {} seeds × {} rollouts make {updates} updates of {batch}, above the limit of {MAX_TBALL_UPDATES}",
             args.seeds,
             args.rollouts,
-            args.batch
         );
     }
     Ok(())
@@ -206,17 +235,23 @@ fn check_counts(args: &TballArgs) -> Result<()> {
 
 fn run_tball(args: &TballArgs) -> Result<()> {
     check_counts(args)?;
-    let step_size = match (args.step, args.step_size) {
-        (_, Some(x)) => x,
-        (StepKind::Kl, None) => 0.5,
-        (StepKind::Fixed, None) => bail!(
-            "--step fixed needs a --step-size (a learning rate α; the default 0.5 is the KL bound of --step kl)"
-        ),
-    };
-    if !(step_size.is_finite() && step_size > 0.0) {
-        bail!("invalid --step-size {step_size}: must be finite and > 0");
-    }
-    let exploration = Exploration::white(args.sigma).context("invalid --sigma")?;
+    let resolved = resolve(&MethodOptions {
+        method: args.method,
+        batch: args.batch,
+        sigma: args.sigma,
+        step: args.step,
+        step_size: args.step_size,
+        step_shrink: args.step_shrink,
+        action_noise: if args.noise.is_some() {
+            Some("noise")
+        } else if args.joint_scales.is_some() {
+            Some("joint-scales")
+        } else {
+            None
+        },
+        grow_below: args.grow_below,
+        batch_max: args.batch_max,
+    })?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create output directory {}", dir.display()))?;
@@ -224,60 +259,45 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     }
     let sim = build_sim(args)?;
     let task = TballTask::new(sim)?.with_noise(TballNoise {
-        sharing: match args.noise {
+        sharing: match args.noise.unwrap_or(NoiseArg::Shared) {
             NoiseArg::Shared => NoiseSharing::Shared,
             NoiseArg::Independent => NoiseSharing::Independent,
         },
-        scales: match args.joint_scales {
+        scales: match args.joint_scales.unwrap_or(ScalesArg::Equal) {
             ScalesArg::Equal => JointScales::Equal,
             ScalesArg::Demo => JointScales::Demo,
         },
     });
-    let step = match args.step {
-        StepKind::Kl => StepRule::NaturalKl { epsilon: step_size },
-        StepKind::Fixed => StepRule::Fixed { alpha: step_size },
-    };
-    let blocks = task.blocks().unwrap_or_else(|| vec![task.num_params()]);
     // eNAC with a block-diagonal Fisher matrix, one block per DOF, each fitted
     // to its own return (Section 5.2); the per-DOF returns travel in the batch.
-    // The KL rule runs the T-ball learner (eNAC, block-diagonal Fisher, step
-    // shrunk by the estimate's noise); the fixed rate the plain Table 5 eNAC.
-    let make_method = || -> Box<dyn Method> {
-        match args.step {
-            StepKind::Kl => Box::new(
-                TballEnac::new(blocks.clone(), exploration, args.batch, step_size)
-                    .shrink(args.step_shrink)
-                    .growth((args.grow_below > 0.0).then_some(Growth {
-                        threshold: args.grow_below,
-                        max: args.batch_max,
-                    })),
-            ),
-            StepKind::Fixed => Box::new(
-                PolicyGradient::new(Enac::new().block_diagonal(blocks.clone()), exploration)
-                    .rollouts(args.batch)
-                    .step(step),
-            ),
-        }
-    };
+    // The parameter-space methods explore the weights in per-DOF scaled
+    // coordinates (experiment::tball_methods).
+    let blocks = task.blocks().unwrap_or_else(|| vec![task.num_params()]);
+    let scales = dof_weight_scales(&task);
+    let make_method = || build(&resolved, &blocks, &scales, task.num_params());
     // One batch of the largest M at a time (its rollouts run in parallel).
     check_batch_memory(
         "batch",
-        args.batch.max(args.batch_max) as u64,
+        resolved
+            .batch
+            .unwrap_or(task.num_params() + 1)
+            .max(resolved.batch_max.unwrap_or(0)) as u64,
         1,
         task.num_steps(),
         task.num_params(),
     )?;
-    let method = make_method();
+    let method = make_method()?;
     method.check(&Problem {
         num_params: task.num_params(),
         num_steps: task.num_steps(),
         blocks: Some(&blocks),
     })?;
-    if args.rollouts < args.batch {
+    if let Some(batch) = resolved.batch
+        && args.rollouts < batch
+    {
         bail!(
-            "invalid option rollouts (budget): {} rollouts do not cover one update of {}",
+            "invalid option rollouts (budget): {} rollouts do not cover one update of {batch}",
             args.rollouts,
-            args.batch
         );
     }
     let base = LearnConfig::default().budget(args.rollouts).seed(args.seed);
@@ -285,12 +305,10 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         "command": "tball",
         "args": args,
         "settings": {
-            "rollouts": args.rollouts, "batch": args.batch, "sigma": args.sigma,
-            "step": args.step.name(), "step_size": step_size, "seed": args.seed, "seeds": args.seeds,
-            "estimator": "enac (block-diagonal Fisher, one block per DOF)",
-            "step_shrink": args.step_shrink, "noise": args.noise, "joint_scales": args.joint_scales,
+            "rollouts": args.rollouts, "seed": args.seed, "seeds": args.seeds,
+            "method": resolved,
+            "noise": args.noise.unwrap_or(NoiseArg::Shared), "joint_scales": args.joint_scales.unwrap_or(ScalesArg::Equal),
             "joint_sigma_scales": task.joint_scales(),
-            "grow_below": args.grow_below, "batch_max": args.batch_max,
             "urdf": args.urdf.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "bundled robots/arm7.urdf".into()),
             "physics_dt": task.sim().config().physics_dt,
             "solver_iterations": task.sim().config().solver_iterations,
@@ -310,7 +328,7 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     for i in 0..args.seeds {
         let seed = args.seed + i as u64;
         let config = base.seed(seed);
-        let mut method = make_method();
+        let mut method = make_method()?;
         let run_name = if args.seeds == 1 {
             String::new()
         } else {
@@ -335,9 +353,9 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         }
     }
     let elapsed = start.elapsed().as_secs_f64();
-    let (xs, med, lo, hi) = median_curve(&runs);
+    let (distance, ret) = seed_curves(&runs);
     if let Some(dir) = &args.out {
-        write_curve(dir, &xs, &med, &lo, &hi, runs.len())?;
+        write_curves(dir, &distance, &ret, runs.len(), resolved.method.name())?;
     }
     let interrupted = runs.iter().any(|r| r.interrupted);
     let mut summary = if runs.len() == 1 {
@@ -345,8 +363,8 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     } else {
         serde_json::json!({
             "seeds": runs.iter().map(|r| r.summary.clone()).collect::<Vec<_>>(),
-            "median_curve": xs.iter().zip(&med).map(|(x, y)| serde_json::json!([x, y])).collect::<Vec<_>>(),
-            "final_distance": med.last().copied().unwrap_or(f64::NAN),
+            "median_curve": distance.x.iter().zip(&distance.median).map(|(x, y)| serde_json::json!([x, y])).collect::<Vec<_>>(),
+            "final_distance": distance.median.last().copied().unwrap_or(f64::NAN),
             "rollouts": runs[0].summary["rollouts"].clone(),
         })
     };
@@ -370,7 +388,7 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         println!("{summary}");
     } else {
         println!(
-            "imitation: {:.2} m ({}); after {} rollouts of eNAC: {:.2} m{} ({elapsed:.1} s)",
+            "imitation: {:.2} m ({}); after {} rollouts of {}: {:.2} m{} ({elapsed:.1} s)",
             imitation.episode.distance,
             if imitation.episode.hit {
                 "hit"
@@ -378,6 +396,7 @@ fn run_tball(args: &TballArgs) -> Result<()> {
                 "missed"
             },
             summary["rollouts"],
+            resolved.method,
             summary["final_distance"].as_f64().unwrap_or(f64::NAN),
             if runs.len() > 1 {
                 format!(" (median of {} seeds)", runs.len())

@@ -10,4 +10,5 @@ pub mod runs;
 pub mod table;
 pub mod tball;
 pub mod tball_method;
+pub mod tball_methods;
 pub mod tuning;

@@ -17,6 +17,7 @@ use crate::log::{LogObserver, RunLog};
 use crate::observers::{InterruptObserver, ProgressObserver};
 use crate::output::write_atomic;
 use crate::plot::{Axes, Series, xy_plot};
+use crate::util::quantile;
 
 /// Keeps the θ with the longest noise-free distance seen.
 pub struct BestSwing {
@@ -26,6 +27,8 @@ pub struct BestSwing {
     pub distance: f64,
     /// (rollouts, noise-free distance) at every update.
     pub curve: Vec<(u64, f64)>,
+    /// (rollouts, noise-free return) at every update.
+    pub return_curve: Vec<(u64, f64)>,
 }
 
 impl BestSwing {
@@ -35,6 +38,7 @@ impl BestSwing {
             theta: Vec::new(),
             distance: f64::NEG_INFINITY,
             curve: Vec::new(),
+            return_curve: Vec::new(),
         }
     }
 }
@@ -49,6 +53,8 @@ impl Observer for BestSwing {
     fn observe(&mut self, info: &IterationInfo<'_>) -> ControlFlow<()> {
         let d = extra(info, "distance");
         self.curve.push((info.rollouts, d));
+        self.return_curve
+            .push((info.rollouts, info.noise_free_return));
         if d > self.distance || self.theta.is_empty() {
             self.distance = d;
             self.theta = info.theta.to_vec();
@@ -72,6 +78,8 @@ pub struct SeedRun {
     pub summary: serde_json::Value,
     /// (rollouts, noise-free distance) at every update.
     pub curve: Vec<(u64, f64)>,
+    /// (rollouts, noise-free return) at every update.
+    pub return_curve: Vec<(u64, f64)>,
     /// Whether the run was stopped early.
     pub interrupted: bool,
     /// The final θ (whose swing the summary reports as `final_distance`).
@@ -130,7 +138,8 @@ pub fn run_seed(
         if let Some(o) = log_obs.as_mut() {
             observers.push(o);
         }
-        let r = learn(task, method, config, &mut observers);
+        let guarded = crate::experiment::tball_methods::MissOnDivergence(task);
+        let r = learn(&guarded, method, config, &mut observers);
         (r, log_obs.and_then(|o| o.error))
     };
     progress.finish();
@@ -138,25 +147,43 @@ pub fn run_seed(
         return Err(e).context("writing the MCAP log failed");
     }
     let result = result?;
-    let final_swing = task.swing(&result.theta, false)?;
-    let summary = serde_json::json!({
+    // A final swing whose physics diverges is a miss, as during learning
+    // ([`MissOnDivergence`](crate::experiment::tball_methods::MissOnDivergence)).
+    let (distance, hit, rms, max, diverged) = match task.swing(&result.theta, false) {
+        Ok(s) => (
+            s.episode.distance,
+            s.episode.hit,
+            s.episode.tracking_rms,
+            s.episode.tracking_max,
+            false,
+        ),
+        Err(e) if crate::experiment::tball_methods::is_divergence(&e) => {
+            (0.0, false, f64::NAN, f64::NAN, true)
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let mut summary = serde_json::json!({
         "seed": config.seed,
-        "final_distance": final_swing.episode.distance,
-        "final_hit": final_swing.episode.hit,
+        "final_distance": distance,
+        "final_hit": hit,
         "best_distance": best.distance,
         "final_return": result.final_return,
         "rollouts": result.rollouts,
         "iterations": result.iterations,
         "steps": result.steps,
-        "tracking_rms": final_swing.episode.tracking_rms,
-        "tracking_max": final_swing.episode.tracking_max,
+        "tracking_rms": rms,
+        "tracking_max": max,
         "interrupted": result.stopped,
         "distance_curve": best.curve.iter().map(|(r, d)| serde_json::json!([r, d])).collect::<Vec<_>>(),
         "theta": result.theta,
     });
+    if diverged {
+        summary["final_diverged"] = serde_json::json!(true);
+    }
     Ok(SeedRun {
         summary,
         curve: best.curve,
+        return_curve: best.return_curve,
         interrupted: result.stopped,
         theta: result.theta,
     })
@@ -214,57 +241,148 @@ pub fn write_swing_scenes(
     Ok(start)
 }
 
-/// Median, min and max of the noise-free distance over seeds at each rollout count.
-pub fn median_curve(runs: &[SeedRun]) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
-    let n = runs.iter().map(|r| r.curve.len()).min().unwrap_or(0);
-    let (mut xs, mut med, mut lo, mut hi) = (vec![], vec![], vec![], vec![]);
-    for i in 0..n {
-        let mut v: Vec<f64> = runs.iter().map(|r| r.curve[i].1).collect();
-        v.sort_by(f64::total_cmp);
-        let m = if v.len() % 2 == 1 {
-            v[v.len() / 2]
-        } else {
-            0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
-        };
-        xs.push(runs[0].curve[i].0 as f64);
-        med.push(m);
-        lo.push(v[0]);
-        hi.push(v[v.len() - 1]);
-    }
-    (xs, med, lo, hi)
+/// Median and quartiles over the seeds of one quantity at each rollout
+/// count (as far as every seed's curve reaches).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct QuartileCurve {
+    /// Rollouts.
+    pub x: Vec<f64>,
+    /// Median over the seeds.
+    pub median: Vec<f64>,
+    /// First quartile (25 %, linear interpolation).
+    pub q1: Vec<f64>,
+    /// Third quartile (75 %).
+    pub q3: Vec<f64>,
 }
 
-/// Writes `tball_curve.csv` and the figure `tball_curve` (SVG and PNG) into
-/// `dir`: the median distance against rollouts with its min-to-max band.
-pub fn write_curve(
+impl QuartileCurve {
+    /// Median and quartiles of `curves` (one (rollouts, value) curve per
+    /// seed) point by point; the x values are the first curve's.
+    pub fn of(curves: &[&[(u64, f64)]]) -> Self {
+        let n = curves.iter().map(|c| c.len()).min().unwrap_or(0);
+        let mut out = QuartileCurve::default();
+        for i in 0..n {
+            let mut v: Vec<f64> = curves.iter().map(|c| c[i].1).collect();
+            v.sort_by(f64::total_cmp);
+            out.x.push(curves[0][i].0 as f64);
+            out.median.push(quantile(&v, 0.5));
+            out.q1.push(quantile(&v, 0.25));
+            out.q3.push(quantile(&v, 0.75));
+        }
+        out
+    }
+
+    /// The median as a plot series with the inter-quartile band.
+    pub fn series(&self, name: impl Into<String>) -> Series {
+        Series::new(name, self.x.clone(), self.median.clone())
+            .with_band(self.q1.clone(), self.q3.clone())
+    }
+}
+
+/// The distance and return curves of the seeds: median and quartiles.
+pub fn seed_curves(runs: &[SeedRun]) -> (QuartileCurve, QuartileCurve) {
+    let d: Vec<&[(u64, f64)]> = runs.iter().map(|r| r.curve.as_slice()).collect();
+    let j: Vec<&[(u64, f64)]> = runs.iter().map(|r| r.return_curve.as_slice()).collect();
+    (QuartileCurve::of(&d), QuartileCurve::of(&j))
+}
+
+/// Writes `tball_curve.csv` and the figures `tball_curve` (distance) and
+/// `tball_return` (return; SVG and PNG each) into `dir`: the median over the
+/// seeds against rollouts with its inter-quartile band.
+pub fn write_curves(
     dir: &std::path::Path,
-    xs: &[f64],
-    med: &[f64],
-    lo: &[f64],
-    hi: &[f64],
+    distance: &QuartileCurve,
+    ret: &QuartileCurve,
     seeds: usize,
+    method: &str,
 ) -> Result<()> {
-    let mut csv = String::from("rollouts,median_distance,min_distance,max_distance\n");
-    for i in 0..xs.len() {
-        writeln!(csv, "{},{},{},{}", xs[i], med[i], lo[i], hi[i])?;
+    let mut csv = String::from(
+        "rollouts,median_distance,q1_distance,q3_distance,median_return,q1_return,q3_return\n",
+    );
+    for i in 0..distance.x.len().min(ret.x.len()) {
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{}",
+            distance.x[i],
+            distance.median[i],
+            distance.q1[i],
+            distance.q3[i],
+            ret.median[i],
+            ret.q1[i],
+            ret.q3[i]
+        )?;
     }
     write_atomic(&dir.join("tball_curve.csv"), csv.as_bytes())?;
-    let series = Series::new(
-        format!("median of {seeds} seeds"),
-        xs.to_vec(),
-        med.to_vec(),
-    )
-    .with_band(lo.to_vec(), hi.to_vec());
-    xy_plot(
-        &dir.join("tball_curve"),
-        "T-ball: noise-free distance during eNAC learning (band: min to max over seeds)",
-        &Axes {
-            x_label: "rollouts".into(),
-            y_label: "distance p_x (m)".into(),
-            x_log: false,
-            y_log: false,
-        },
-        &[series],
-    )?;
+    let name = format!("median of {seeds} seeds");
+    let band = if seeds > 1 { ", band: IQR" } else { "" };
+    for (stem, what, y_label, curve) in [
+        ("tball_curve", "distance", "distance p_x (m)", distance),
+        (
+            "tball_return",
+            "return",
+            "return (Eq. 53, mean over DOFs)",
+            ret,
+        ),
+    ] {
+        xy_plot(
+            &dir.join(stem),
+            &format!("T-ball {what} ({method}{band})"),
+            &Axes {
+                x_label: "rollouts".into(),
+                y_label: y_label.into(),
+                x_log: false,
+                y_log: false,
+            },
+            &[curve.series(name.clone())],
+        )?;
+    }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_band_is_the_inter_quartile_range() {
+        // Five seeds with values 1..=5 at both points (in scrambled order).
+        let seeds: Vec<Vec<(u64, f64)>> = [3.0, 1.0, 5.0, 2.0, 4.0]
+            .iter()
+            .map(|&v| vec![(15, v), (30, 10.0 * v)])
+            .collect();
+        let refs: Vec<&[(u64, f64)]> = seeds.iter().map(|c| c.as_slice()).collect();
+        let q = QuartileCurve::of(&refs);
+        assert_eq!(q.x, [15.0, 30.0]);
+        assert_eq!(q.median, [3.0, 30.0]);
+        assert_eq!(q.q1, [2.0, 20.0]);
+        assert_eq!(q.q3, [4.0, 40.0]);
+        let s = q.series("m");
+        let band = s.band.unwrap();
+        assert_eq!((band.lower, band.upper), (q.q1.clone(), q.q3.clone()));
+    }
+
+    #[test]
+    fn the_curves_are_written_as_csv_and_figures() {
+        let dir = tempfile::tempdir().unwrap();
+        let c = QuartileCurve {
+            x: vec![15.0, 30.0],
+            median: vec![1.0, 2.0],
+            q1: vec![0.5, 1.5],
+            q3: vec![1.5, 2.5],
+        };
+        write_curves(dir.path(), &c, &c, 4, "enac").unwrap();
+        for f in [
+            "tball_curve.csv",
+            "tball_curve.svg",
+            "tball_curve.png",
+            "tball_return.svg",
+            "tball_return.png",
+        ] {
+            let len = std::fs::metadata(dir.path().join(f)).unwrap().len();
+            assert!(len > 0, "{f} empty");
+        }
+        let csv = std::fs::read_to_string(dir.path().join("tball_curve.csv")).unwrap();
+        assert!(csv.starts_with("rollouts,median_distance,q1_distance,q3_distance,"));
+        assert_eq!(csv.lines().nth(2).unwrap(), "30,2,1.5,2.5,2,1.5,2.5");
+    }
 }

@@ -24,6 +24,19 @@
 //!
 //! Optionally ([`TballEnac::growth`]) the batch doubles after an update with
 //! a median z below a threshold, up to a largest batch.
+//!
+//! # Duplication (to resolve with `learn::schedule`)
+//! This is `PolicyGradient` with a block-diagonal [`Enac`], the KL step and
+//! `SnrStep::JamesStein` (crates/estimators/src/learn/schedule.rs) over
+//! again, with two differences that keep it here for now: z and the
+//! factor (1 − 1/z)₊ are computed per DOF block (the schedule's z is one
+//! statistic of the whole regression), and s² is pooled over updates with
+//! the weight [`S2_MEMORY`]. Once the schedule can shrink block by block
+//! (per-block z, pooled s²), `--method enac --step kl` can be
+//! `PolicyGradient::new(Enac::new().block_diagonal(..), ..).snr_step(..)`
+//! and this file can go; the T-ball summary of `tball --method enac
+//! --seeds 10` (median 4.49 m, worst 3.70 m, BENCHMARKS.md §2.1) is the
+//! check that the move changes nothing.
 
 use motorskill_estimators::learn::{Batch, InvalidOption, Method, Problem, Request, Update};
 use motorskill_estimators::{Enac, EstimatorError, GradientEstimator, RolloutBatch, StepRule};
