@@ -54,7 +54,7 @@ pub struct TballArgs {
     /// for all joints) for the action-space methods; the initial σ0 of the
     /// weight perturbations, in rad/s² RMS of the accelerations they cause,
     /// for cmaes, pibb, power, pgpe; the perturbation size δ (same units) for
-    /// fd [default: 10; fd 20; cmaes, power, pgpe 5; pibb 2].
+    /// fd [default: 10; fd 20; cmaes, power, pgpe, more 5; pibb 2].
     #[arg(long, allow_negative_numbers = true)]
     pub sigma: Option<f64>,
     /// Update rule: kl (½ΔθᵀFΔθ = ε, Eq. 35; enac, enac-tv) or fixed

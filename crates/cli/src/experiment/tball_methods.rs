@@ -3,7 +3,7 @@
 //! method it builds.
 //!
 //! # Exploration in parameter space: per-DOF scales
-//! The parameter-space methods (fd, cmaes, pibb, power, pgpe) perturb θ, the
+//! The parameter-space methods (fd, cmaes, pibb, power, pgpe, more) perturb θ, the
 //! DMP weights of seven joints. A weight of joint j moves that joint's
 //! acceleration by τ²(g_j − q0_j)·ψ_i(x)v, so one σ0 on all 70 weights would
 //! explore the joints with a small swing amplitude hardly at all and the
@@ -14,8 +14,8 @@
 //! per weight) moves each joint's desired acceleration by 1 rad/s² RMS. σ0
 //! is then in rad/s², like the σ of the action-space methods, and the
 //! initial covariance is per-DOF diagonal, σ0² diag(s²); CMA-ES and PI^BB
-//! adapt a full 70 × 70 covariance from it, PGPE a diagonal one, PoWER one
-//! global scale (its default).
+//! adapt a full 70 × 70 covariance from it (MORE too), PGPE a diagonal one,
+//! PoWER one global scale (its default).
 
 use anyhow::{Result, bail};
 use motorskill_estimators::learn::cmaes::Cmaes;
@@ -224,7 +224,8 @@ const ACTION_SPACE: &str = "the action-space methods reinforce, gpomdp, enac, en
 /// Default σ of each method on the T-ball (rad/s²; see the module docs),
 /// chosen from a few `--seeds 10` runs of 300 rollouts (BENCHMARKS.md §2):
 /// the action-space methods keep the paper's σ = 10 of eNAC; fd perturbs by
-/// δ = 20; CMA-ES, PoWER and PGPE start at σ0 = 5, PI^BB at 2.
+/// δ = 20; CMA-ES, PoWER, PGPE and MORE (not tuned) start at σ0 = 5, PI^BB
+/// at 2.
 pub fn default_sigma(method: MethodKind) -> f64 {
     match method {
         MethodKind::Paper(EstimatorKind::Fd) => 20.0,
