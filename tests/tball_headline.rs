@@ -4,6 +4,10 @@
 //! least 4.5 m on every seed, every seed ending with at least 90 % of the
 //! best swing it met; and seed 0's run gives the same summary with 1 worker
 //! thread as inside the ten-seed run with 2.
+//!
+//! Cost: 3 300 learning rollouts; about 40 s with the release binary and
+//! 65 s with the dev profile's on the 2-core box idle (one seed of 300
+//! rollouts: 3.7 s release, 5.5 s dev, 2026-12-18).
 
 mod common;
 
