@@ -29,9 +29,9 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Learn a 1-DOF motor primitive with one estimator (Table 1).
+    /// Learn a 1-DOF motor primitive with one method (Table 1).
     Learn(learn::LearnArgs),
-    /// Compare all five estimators on both representations and tasks (Figs. 2-4).
+    /// Compare the paper's five estimators and five parameter-space methods on both representations and tasks (Figs. 2-4).
     Compare(compare::CompareArgs),
     /// Draw the Fig. 2-4 plots from an MCAP log written by learn or compare.
     Plot(plot::PlotArgs),
