@@ -289,7 +289,42 @@ const PRINTERS: &[&[&str]] = &[
     &["optimum", "--policy", "dmp", "--task", "reach"],
     &["learn", "--rollouts", "30", "--json"],
     &["accuracy", "--batch", "15", "--seeds", "1", "--json"],
+    &["tball", "--rollouts", "15", "--batch", "15", "--json"],
 ];
+
+#[test]
+fn row2_compare_into_a_closed_or_full_stdout_keeps_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, full) in [("closed", false), ("full", true)] {
+        let out_dir = dir.path().join(name);
+        let args = [
+            "compare",
+            "--seeds",
+            "1",
+            "--rollouts",
+            "300",
+            "--tune-seeds",
+            "0",
+            "--policies",
+            "dmp",
+            "--tasks",
+            "reach",
+            "--methods",
+            "enac",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ];
+        if full {
+            let err = one_line(&to_dev_full(&args), 2, "compare > /dev/full");
+            assert!(err.contains("No space left"), "{err}");
+        } else {
+            let out = to_closed_pipe(&args);
+            assert_eq!(out.status.code(), Some(141), "{}", text(&out.stderr));
+        }
+        read_mcap(&out_dir.join("compare.mcap"));
+        assert!(files_in(&out_dir).iter().all(|n| !n.starts_with('.')));
+    }
+}
 
 #[test]
 fn row2_full_stdout_is_one_line_and_exit_2() {

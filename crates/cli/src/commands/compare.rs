@@ -16,32 +16,30 @@ pub type CompareArgs = CompareOptions;
 /// signal, what was finished and [`Interrupted`].
 pub fn run(args: &CompareArgs) -> Result<()> {
     let staged = compare::run(args)?;
-    let s = &staged.summary;
-    let total = s.tune_rollouts + s.eval_rollouts;
-    // An interrupted comparison reports in its one error line instead.
-    if s.interrupted.is_none() {
-        crate::stdio::err(&format!(
-            "compare: {total} rollouts ({} tuning, {} evaluation) in {:.1} s: {:.0} rollouts/s",
-            s.tune_rollouts,
-            s.eval_rollouts,
-            s.elapsed_s,
-            total as f64 / s.elapsed_s.max(1e-9)
-        ));
-    }
-    let (interrupted, finished, configurations) = (s.interrupted, s.finished, s.configurations);
-    let markdown = s.markdown.clone();
-    let out = args.out.display().to_string();
+    let s = staged.summary.clone();
     // The files first: a closed stdout must not cost the results.
     staged.install()?;
-    crate::stdio::out(&markdown)?;
-    if let Some(signal) = interrupted {
+    crate::stdio::out(&s.markdown)?;
+    if let Some(signal) = s.interrupted {
+        // An interrupted comparison reports in its one error line.
         return Err(Interrupted {
             signal,
             message: format!(
-                "kept {finished} of {configurations} configurations finished and the log of every run so far in {out}"
+                "kept {} of {} configurations finished and the log of every run so far in {}",
+                s.finished,
+                s.configurations,
+                args.out.display()
             ),
         }
         .into());
     }
+    let total = s.tune_rollouts + s.eval_rollouts;
+    crate::stdio::err(&format!(
+        "compare: {total} rollouts ({} tuning, {} evaluation) in {:.1} s: {:.0} rollouts/s",
+        s.tune_rollouts,
+        s.eval_rollouts,
+        s.elapsed_s,
+        total as f64 / s.elapsed_s.max(1e-9)
+    ));
     Ok(())
 }

@@ -384,10 +384,11 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         l.finish_in_place()?;
         written = l.written().map(std::path::Path::to_path_buf);
     }
+    // Through `stdio`: a closed stdout ends quietly (141), a full one in one line.
     if args.json {
-        println!("{summary}");
+        crate::stdio::outln(&summary.to_string())?;
     } else {
-        println!(
+        crate::stdio::outln(&format!(
             "imitation: {:.2} m ({}); after {} rollouts of {}: {:.2} m{} ({elapsed:.1} s)",
             imitation.episode.distance,
             if imitation.episode.hit {
@@ -403,7 +404,7 @@ fn run_tball(args: &TballArgs) -> Result<()> {
             } else {
                 String::new()
             },
-        );
+        ))?;
     }
     if interrupted
         && interrupt.load(Ordering::SeqCst)

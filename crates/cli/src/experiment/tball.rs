@@ -114,13 +114,13 @@ pub fn run_seed(
     let mut best = BestSwing::new();
     let mut echo = |info: &IterationInfo<'_>| {
         if !quiet {
-            eprintln!(
+            crate::stdio::err(&format!(
                 "seed {:3}  rollouts {:4}  distance {:6.2} m  return {:10.2}",
                 config.seed,
                 info.rollouts,
                 extra(info, "distance"),
                 info.noise_free_return
-            );
+            ));
         }
         ControlFlow::Continue(())
     };
