@@ -4,7 +4,8 @@
 //! of cases on small inputs, so the whole file takes seconds in CI;
 //! `MOTORSKILL_FUZZ_CASES=N` runs N cases per target for a longer session.
 //! The property is always the same: no panic, and an error is one line of
-//! bounded length.
+//! bounded length. The cases are drawn from a fixed seed, so CI sees the same
+//! inputs on every run; `MOTORSKILL_FUZZ_SEED=N` draws another set.
 
 use std::io::Write as _;
 
@@ -20,9 +21,14 @@ fn cases(default: u32) -> ProptestConfig {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(default);
+    let seed = std::env::var("MOTORSKILL_FUZZ_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2008);
     ProptestConfig {
         cases: n,
         failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(seed),
         ..ProptestConfig::default()
     }
 }
@@ -317,4 +323,100 @@ proptest! {
             Err(e) => one_bounded_line(&anyhow::Error::new(e)),
         }
     }
+}
+
+/// The byte offsets of the top-level records of an MCAP file: (opcode,
+/// start of the record's content, content length).
+fn records(bytes: &[u8]) -> Vec<(u8, usize, usize)> {
+    let mut out = Vec::new();
+    let mut at = 8;
+    while at + 9 <= bytes.len() {
+        let op = bytes[at];
+        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+        out.push((op, at + 9, len));
+        at += 9 + len;
+    }
+    out
+}
+
+fn read_error_of(bytes: &[u8]) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.mcap");
+    std::fs::write(&path, bytes).unwrap();
+    let err = read_log(&path).expect_err("a corrupt log must not read");
+    let err = anyhow::Error::new(err);
+    one_bounded_line(&err);
+    motorskill_cli::error_line(&err)
+}
+
+/// Found by the fuzzer in CI: a chunk header claiming 7·10¹⁸ uncompressed
+/// bytes made mcap's reader allocate them and abort.
+#[test]
+fn a_chunk_claiming_a_huge_uncompressed_size_is_an_error() {
+    let mut bytes = sample_log();
+    let (_, content, _) = *records(&bytes)
+        .iter()
+        .find(|r| r.0 == 0x06)
+        .expect("the sample log has a chunk");
+    // Chunk: message start time, end time (u64 each), uncompressed size.
+    bytes[content + 16..content + 24].copy_from_slice(&7_795_449_688_072_650_780u64.to_le_bytes());
+    let line = read_error_of(&bytes);
+    assert!(line.contains("m.mcap"), "{line}");
+}
+
+/// A record inside a chunk claiming 2⁶² bytes, the chunk stored plain and
+/// zstd-compressed (found by the fuzzer in CI: a flipped byte shifted the
+/// records of a compressed chunk, a length was read from text, and mcap's
+/// reader allocated 7·10¹⁸ bytes and aborted).
+#[test]
+fn a_record_in_a_chunk_claiming_a_huge_length_is_an_error() {
+    let mut buf = std::io::Cursor::new(Vec::new());
+    let mut writer = mcap::WriteOptions::new()
+        .compression(None)
+        .create(&mut buf)
+        .unwrap();
+    let channel = writer
+        .add_channel(0, "/a", "json", &Default::default())
+        .unwrap();
+    writer
+        .write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: 0,
+                log_time: 0,
+                publish_time: 0,
+            },
+            b"{}",
+        )
+        .unwrap();
+    writer.finish().unwrap();
+    drop(writer);
+    let mut bytes = buf.into_inner();
+    let (_, content, len) = *records(&bytes)
+        .iter()
+        .find(|r| r.0 == 0x06)
+        .expect("a chunk");
+    // After the three u64s, the CRC (u32), the compression string (u32
+    // length 0) and the records' length (u64): the first record, its opcode
+    // and then its length.
+    let first = content + 24 + 4 + 4 + 8;
+    bytes[first + 1..first + 9].copy_from_slice(&(1u64 << 62).to_le_bytes());
+    read_error_of(&bytes);
+
+    // The same records in a zstd chunk (CRC 0: not checked).
+    let plain = &bytes[first..content + len];
+    let packed = zstd::encode_all(plain, 3).unwrap();
+    let mut chunk = bytes[content..content + 16].to_vec();
+    chunk.extend_from_slice(&(plain.len() as u64).to_le_bytes());
+    chunk.extend_from_slice(&0u32.to_le_bytes());
+    chunk.extend_from_slice(&4u32.to_le_bytes());
+    chunk.extend_from_slice(b"zstd");
+    chunk.extend_from_slice(&(packed.len() as u64).to_le_bytes());
+    chunk.extend_from_slice(&packed);
+    let mut zipped = bytes[..content - 9].to_vec();
+    zipped.push(0x06);
+    zipped.extend_from_slice(&(chunk.len() as u64).to_le_bytes());
+    zipped.extend_from_slice(&chunk);
+    zipped.extend_from_slice(&bytes[content + len..]);
+    read_error_of(&zipped);
 }

@@ -154,8 +154,7 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
     let mut runs: BTreeMap<String, RunContents> = BTreeMap::new();
     let mut points: BTreeMap<String, Vec<TrajectoryPoint>> = BTreeMap::new();
     let mut message_counts: BTreeMap<String, u64> = BTreeMap::new();
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| read_err(e.to_string()))?;
-    for message in stream {
+    for message in BoundedMessages::new(&bytes) {
         let message = message.map_err(|e| read_err(e.to_string()))?;
         let topic = message.channel.topic.as_str();
         *message_counts.entry(topic.to_string()).or_insert(0) += 1;
@@ -213,6 +212,62 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
         runs,
         message_counts,
     })
+}
+
+/// The messages of an MCAP file in memory, with every record and every
+/// decompressed chunk bounded in length.
+///
+/// Written here because `mcap::MessageStream` (mcap 0.26) reads chunks
+/// without a record-length limit: a chunk header or an in-chunk record that
+/// claims 2⁶² bytes makes it allocate that much and abort the process. The
+/// crate's sans-io [`mcap::sans_io::MessageReader`] takes a limit; this
+/// feeds it from the slice.
+struct BoundedMessages<'a> {
+    bytes: &'a [u8],
+    at: usize,
+    reader: mcap::sans_io::MessageReader,
+}
+
+impl<'a> BoundedMessages<'a> {
+    fn new(bytes: &'a [u8]) -> Self {
+        let options = mcap::sans_io::LinearReaderOptions::default()
+            .with_record_length_limit(record_length_limit(bytes.len()));
+        Self {
+            bytes,
+            at: 0,
+            reader: mcap::sans_io::MessageReader::new_with_options(options),
+        }
+    }
+}
+
+/// The longest record or decompressed chunk a log of `file_len` bytes may
+/// hold: 64 times the file (zstd rarely packs our JSON tighter than 10×),
+/// at least 64 MiB, at most [`crate::limits::MAX_LOG_BYTES`].
+fn record_length_limit(file_len: usize) -> usize {
+    let max = usize::try_from(crate::limits::MAX_LOG_BYTES).unwrap_or(usize::MAX);
+    file_len.saturating_mul(64).clamp(64 << 20, max)
+}
+
+impl Iterator for BoundedMessages<'_> {
+    type Item = mcap::McapResult<mcap::Message<'static>>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        use mcap::sans_io::MessageReadEvent;
+        loop {
+            match self.reader.next_event()? {
+                Ok(MessageReadEvent::ReadRequest(want)) => {
+                    let n = want.min(self.bytes.len() - self.at);
+                    self.reader
+                        .insert(n)
+                        .copy_from_slice(&self.bytes[self.at..self.at + n]);
+                    self.reader.notify_read(n);
+                    self.at += n;
+                }
+                Ok(MessageReadEvent::Message(message)) => return Some(Ok(message)),
+                Err(e) => return Some(Err(e)),
+            }
+        }
+    }
 }
 
 fn decode<T: DeserializeOwned>(data: &[u8]) -> Result<T, serde_json::Error> {
