@@ -14,7 +14,9 @@
 
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{Criterion, Throughput};
-use motorskill_sim::tball::{ARM7_URDF, TballConfig, TballSim, demonstration_swing};
+use motorskill_sim::tball::{
+    ARM7_URDF, ArmDynamicsKind, TballConfig, TballSim, demonstration_swing,
+};
 
 #[cfg(target_os = "linux")]
 #[path = "../../primitives/benches/support/thread_cpu_time.rs"]
@@ -78,31 +80,30 @@ fn episodes<M: Measurement>(c: &mut Criterion<M>, prefix: &str) {
 }
 
 /// Variants of the default configuration measured per step (on the default episode's
-/// step count, so their figures compare costs of the same simulated time): the ball always
-/// only in a 0.3 m contact window, and fewer rapier substeps.
+/// step count, so their figures compare costs of the same simulated time): rapier's
+/// multibody moving the arm throughout (the ball still only in the 0.3 m contact window,
+/// and in the world throughout as before 2026-12-18), and fewer rapier substeps.
 fn variants() -> Vec<(&'static str, TballConfig)> {
     let d = TballConfig::default;
+    let rapier = || TballConfig {
+        arm_dynamics: ArmDynamicsKind::Rapier,
+        ..d()
+    };
     vec![
         ("default_episode", d()),
+        ("rapier_arm", rapier()),
         (
-            "contact_window_0.3m",
+            "rapier_arm_ball_throughout",
             TballConfig {
-                contact_window: 0.3,
-                ..d()
+                contact_window: f64::INFINITY,
+                ..rapier()
             },
         ),
         (
-            "solver_iterations_2",
-            TballConfig {
-                solver_iterations: 2,
-                ..d()
-            },
-        ),
-        (
-            "solver_iterations_1",
+            "rapier_arm_solver_iterations_1",
             TballConfig {
                 solver_iterations: 1,
-                ..d()
+                ..rapier()
             },
         ),
     ]
@@ -138,8 +139,8 @@ fn main() {
             .episode(&demonstration_swing(&sim), false)
             .expect("episode");
         println!(
-            "{name}: {} physics steps, hit {}, distance {:.3} m",
-            ep.physics_steps, ep.hit, ep.distance
+            "{name}: {} physics steps ({} by rapier), hit {}, distance {:.3} m",
+            ep.physics_steps, ep.rapier_steps, ep.hit, ep.distance
         );
     }
     let mut wall = Criterion::default().configure_from_args();

@@ -1,4 +1,4 @@
-//! Simulates the T-ball arm alone (rapier multibody, no ball) from a given state under a
+//! Simulates the T-ball arm alone (no ball) from a given state under a
 //! prescribed joint-torque profile and prints the joint trajectory as JSON on stdout, for
 //! cross-checking the dynamics against another simulator (`tests/mujoco_crosscheck.py`).
 //!
@@ -18,6 +18,8 @@
 //! * `--gravity 0|1`: whether the links feel gravity (default 1; 0 is the episodes'
 //!   ideal gravity compensation);
 //! * `--limits 0|1`: whether the URDF joint limits are enforced (default 1);
+//! * `--arm-dynamics native|rapier`: our chain dynamics (the default, handing over to
+//!   rapier's multibody near a joint limit, as episodes do) or rapier's multibody throughout;
 //! * torque of joint j at step k, held over the step: `offset_j + amp_j sin(2 pi freq_j t_k +
 //!   phase_j)` (N m, Hz, rad) from `--offset`, `--amp`, `--freq`, `--phase` (default 0:
 //!   free motion);
@@ -97,6 +99,13 @@ fn parse_args() -> Result<Args, String> {
                 args.config.solver_iterations = value
                     .parse()
                     .map_err(|e| format!("--{name} {value}: {e}"))?
+            }
+            "arm-dynamics" => {
+                args.config.arm_dynamics = match value.as_str() {
+                    "native" => motorskill_sim::tball::ArmDynamicsKind::Native,
+                    "rapier" => motorskill_sim::tball::ArmDynamicsKind::Rapier,
+                    _ => return Err(format!("--{name} {value}: native or rapier")),
+                }
             }
             "gravity" => args.gravity = number()? != 0.0,
             "limits" => args.limits = number()? != 0.0,

@@ -112,25 +112,44 @@ pub struct TballConfig {
     /// Starting configuration of the arm (rad, at rest). `None` (default): the start pose of
     /// the demonstration swing.
     pub initial_configuration: Option<[f64; NUM_JOINTS]>,
-    /// Velocity solver iterations of rapier. Default 4.
+    /// Substeps per physics step: rapier's velocity solver iterations (each one a substep
+    /// of its multibody) and the substeps of our arm dynamics alike. Default 4.
     pub solver_iterations: usize,
     /// Continuous collision detection on the ball. Default true.
     pub ball_ccd: bool,
-    /// Contact window (m): if finite, the ball and the arm's colliders take part in the
-    /// physics only once the segment from the hand to the bat tip (our forward kinematics of
-    /// the measured joint angles) comes within this distance of the ball's centre, and from
-    /// then on until the episode ends (only the hand and bat can reach the ball: the tee is
-    /// more than 0.8 m from the shoulder and the forearm ends 0.58 m from it). Default
-    /// `f64::INFINITY`: the ball is in the world throughout. Measured (benches/tball_episode.rs):
-    /// a window of 0.3 m saves only about 6 % per physics step and changes results, because
-    /// the simulated ball does not rest exactly still on the tee (the demonstration's
-    /// distance goes from 1.66 m to 2.00 m), so it stays off.
+    /// Contact window (m): the ball and the arm's colliders take part in the physics only
+    /// once the segment from the hand to the bat tip (our forward kinematics of the measured
+    /// joint angles) comes within this distance of the ball's centre, and from then on until
+    /// the episode ends (only the hand and bat can reach the ball: the tee is more than 0.8 m
+    /// from the shoulder and the forearm ends 0.58 m from it). With
+    /// [`ArmDynamicsKind::Native`] this is also where the arm is handed to rapier. Default
+    /// 0.3 (more than 8 physics steps of the fastest bat tip before it can touch the ball);
+    /// `f64::INFINITY` (rapier arm only) keeps the ball in the world throughout.
     #[serde(default = "default_contact_window")]
     pub contact_window: f64,
+    /// Which dynamics move the arm outside the contact window. Default
+    /// [`ArmDynamicsKind::Native`].
+    #[serde(default)]
+    pub arm_dynamics: ArmDynamicsKind,
+}
+
+/// The dynamics that move the arm (see [`TballConfig::arm_dynamics`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ArmDynamicsKind {
+    /// Our f64 dynamics of the serial chain (composite-rigid-body mass matrix, recursive
+    /// Newton–Euler bias, rapier's time stepping) while no joint is near its limit and the
+    /// bat is outside the contact window; rapier's multibody from the first step that is
+    /// (contacts and joint limits are rapier's), to the end of the episode. About four
+    /// times faster than [`ArmDynamicsKind::Rapier`] per physics step.
+    #[default]
+    Native,
+    /// rapier's multibody throughout.
+    Rapier,
 }
 
 fn default_contact_window() -> f64 {
-    f64::INFINITY
+    0.3
 }
 
 impl Default for TballConfig {
@@ -154,6 +173,7 @@ impl Default for TballConfig {
             solver_iterations: 4,
             ball_ccd: true,
             contact_window: default_contact_window(),
+            arm_dynamics: ArmDynamicsKind::Native,
         }
     }
 }
@@ -321,6 +341,14 @@ impl TballConfig {
                 Err(e)
             }
         })?;
+        if self.arm_dynamics == ArmDynamicsKind::Native {
+            check(
+                "contact_window",
+                self.contact_window,
+                self.contact_window > self.ball.radius,
+                "must be finite and larger than the ball's radius with the native arm dynamics",
+            )?;
+        }
         let it = self.solver_iterations as f64;
         check(
             "solver_iterations",

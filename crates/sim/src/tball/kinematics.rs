@@ -1,5 +1,6 @@
 //! Our own forward kinematics of the URDF chain (f64, nalgebra), used to design the
-//! demonstration swing and to locate the bat's sweet spot. The physics itself runs in rapier.
+//! demonstration swing, to locate the bat's sweet spot, by the controller (the mass matrix)
+//! and by our arm dynamics ([`super::dynamics`]).
 
 use nalgebra::{Isometry3, Matrix3, SMatrix, Translation3, Unit, UnitQuaternion, Vector3};
 use rapier3d_urdf::urdf_rs;
@@ -24,6 +25,9 @@ pub(crate) struct ChainJoint {
 pub(crate) struct ArmModel {
     /// Joints from the root to the bat link (revolute and fixed).
     pub chain: Vec<ChainJoint>,
+    /// Names of the chain's links: the root, then each joint's child (the poses of
+    /// [`ArmModel::link_poses`]).
+    pub link_names: Vec<String>,
     /// Names of the 7 revolute joints, root to tip.
     pub joint_names: Vec<String>,
     /// (lower, upper) limits of the 7 revolute joints (rad).
@@ -89,6 +93,7 @@ impl ArmModel {
             bat.name
         );
         let mut chain = Vec::with_capacity(path.len());
+        let mut link_names = vec![current.clone()];
         let mut joint_names = Vec::new();
         let mut limits = Vec::new();
         let mut efforts = Vec::new();
@@ -154,6 +159,7 @@ impl ArmModel {
                         j.name, j.child.link
                     ),
                 })?;
+            link_names.push(j.child.link.clone());
             chain.push(ChainJoint {
                 child_inertial,
                 origin: urdf_pose(&j.origin),
@@ -188,6 +194,7 @@ impl ArmModel {
         }
         Ok(Self {
             chain,
+            link_names,
             joint_names,
             limits,
             efforts,

@@ -19,6 +19,7 @@
 mod ballistics;
 mod config;
 mod demo;
+mod dynamics;
 mod error;
 mod kinematics;
 mod recording;
@@ -27,7 +28,8 @@ mod trajectory;
 
 pub use ballistics::{FlightPoint, ballistic_flight, ballistic_landing_time, ballistic_landing_x};
 pub use config::{
-    BallParams, ControllerGains, MAX_PHYSICS_DT, MAX_POLICY_DT, MIN_PHYSICS_DT, TballConfig,
+    ArmDynamicsKind, BallParams, ControllerGains, MAX_PHYSICS_DT, MAX_POLICY_DT, MIN_PHYSICS_DT,
+    TballConfig,
 };
 pub use demo::{DemoParams, SwingDesign, demonstration_swing};
 pub use error::TballError;

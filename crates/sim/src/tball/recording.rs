@@ -29,6 +29,15 @@ impl Pose {
             rotation: [r.x as f64, r.y as f64, r.z as f64, r.w as f64],
         }
     }
+
+    pub(crate) fn from_isometry(p: &nalgebra::Isometry3<f64>) -> Self {
+        let t = p.translation.vector;
+        let r = p.rotation.into_inner().coords;
+        Self {
+            translation: [t.x, t.y, t.z],
+            rotation: [r.x, r.y, r.z, r.w],
+        }
+    }
 }
 
 /// Primitive shape of a collider, in its own frame.

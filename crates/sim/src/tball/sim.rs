@@ -7,10 +7,12 @@ use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot, urdf_rs}
 use serde::{Deserialize, Serialize};
 
 use super::demo::{DemoParams, SwingDesign};
+use super::dynamics::ArmDynamics;
 use super::kinematics::ArmModel;
 use super::recording::{Pose as RecPose, Recording, ShapeInfo, ShapeKind};
 use super::{
-    JointTrajectory, NUM_JOINTS, TballConfig, TballError, ballistic_flight, ballistic_landing_x,
+    ArmDynamicsKind, JointTrajectory, NUM_JOINTS, TballConfig, TballError, ballistic_flight,
+    ballistic_landing_x,
 };
 
 const GROUP_ARM: Group = Group::GROUP_1;
@@ -132,6 +134,9 @@ pub struct Episode {
     pub saturated: usize,
     /// Physics steps simulated.
     pub physics_steps: usize,
+    /// Of those, the steps rapier's multibody moved the arm (the others: our dynamics,
+    /// [`TballConfig::arm_dynamics`]).
+    pub rapier_steps: usize,
     /// Recorded poses (if asked for).
     pub recording: Option<Recording>,
 }
@@ -143,7 +148,12 @@ pub struct Episode {
 ///
 /// # Model
 /// * The arm is a rapier multibody (reduced coordinates) with a fixed root; contacts between
-///   its own links are disabled. Arm links have `gravity_scale = 0`: this is exactly the
+///   its own links are disabled. With [`ArmDynamicsKind::Native`] (the default) our own f64
+///   dynamics of the chain (`src/tball/dynamics.rs`, rapier's time stepping) move it until the
+///   bat enters the contact window around the ball or a joint comes near its limit; from
+///   that physics step on rapier's multibody does, started from our state. Outside the
+///   window nothing can touch the arm, so the hand-over changes only the integrator's
+///   rounding and its linearised Coriolis term (BENCHMARKS §3.3 measures the difference). Arm links have `gravity_scale = 0`: this is exactly the
 ///   gravity term of an inverse-dynamics controller (ideal gravity compensation).
 /// * Tracking controller (explicit, recomputed every physics step from the measured state):
 ///   `tau = clamp(M(q) (ff qdd_d + Kp (q_d - q) + Kd (qd_d - qd)), ±effort)` with `M(q)` the
@@ -152,7 +162,9 @@ pub struct Episode {
 ///   the desired acceleration fed forward. Coriolis and centrifugal terms are not
 ///   compensated. Applied as equal and opposite torques on the joint's two links.
 /// * Desired values between policy samples are linearly interpolated (q, qd and qdd).
-/// * Ball: sphere with CCD, resting on a static tee post that collides with the ball only.
+/// * Ball: sphere with CCD, resting on a static tee post that collides with the ball only
+///   (settled there once when the simulation is built, then kept out of the physics until
+///   the bat enters the contact window).
 /// * The episode runs `episode_duration`; the ball's velocity is measured `release_delay`
 ///   after the last contact with the arm, and p_x follows from [`ballistic_landing_x`].
 pub struct TballSim {
@@ -182,6 +194,10 @@ pub struct TballSim {
     ball_collider: ColliderHandle,
     shapes: Vec<ShapeInfo>,
     integration: IntegrationParameters,
+    /// Our dynamics of the chain, if every link of the multibody is on it.
+    dynamics: Option<ArmDynamics>,
+    /// Per link (order of `link_bodies`): its index among [`ArmModel::link_poses`].
+    chain_index: Vec<usize>,
 }
 
 /// Mass properties of a URDF link as rapier needs them: mass, centre of mass and the
@@ -556,7 +572,15 @@ impl TballSim {
             num_solver_iterations: config.solver_iterations,
             ..Default::default()
         };
-        Ok(Self {
+        // Our dynamics cover the multibody only if every one of its links is on the chain
+        // from the root to the bat (the chain is all the model knows).
+        let chain_index: Vec<usize> = link_names
+            .iter()
+            .filter_map(|n| model.link_names.iter().position(|c| c == n))
+            .collect();
+        let dynamics = (chain_index.len() == link_names.len())
+            .then(|| ArmDynamics::new(model.clone(), config.joint_damping));
+        let mut sim = Self {
             config,
             model,
             design,
@@ -583,7 +607,86 @@ impl TballSim {
             ball_collider,
             shapes,
             integration,
-        })
+            dynamics,
+            chain_index,
+        };
+        sim.settle_ball();
+        Ok(sim)
+    }
+
+    /// Lets the ball come to rest on the tee (the arm's colliders out of the physics) and
+    /// keeps that state as the start of every episode, so that an episode may leave the ball
+    /// out of the physics until the bat comes near and still meet a ball at rest.
+    fn settle_ball(&mut self) {
+        let mut world = self.template_world();
+        self.set_arm_collisions(&mut world, false);
+        let steps = (1.0 / self.config.physics_dt).round() as usize;
+        for _ in 0..steps {
+            world.step();
+        }
+        let pose = *world.bodies[self.ball_body].position();
+        let ball = &mut self.bodies[self.ball_body];
+        ball.set_position(pose, true);
+        ball.set_linvel(Vector::ZERO, true);
+        ball.set_angvel(Vector::ZERO, true);
+    }
+
+    /// A fresh world holding the template: the arm at rest in its initial configuration,
+    /// the ball at rest on the tee.
+    fn template_world(&self) -> PhysicsWorld {
+        PhysicsWorld {
+            gravity: Vector::new(0.0, 0.0, -(self.config.gravity as Real)),
+            integration_parameters: self.integration,
+            bodies: self.bodies.clone(),
+            colliders: self.colliders.clone(),
+            impulse_joints: self.impulse_joints.clone(),
+            multibody_joints: self.multibodies.clone(),
+            ..Default::default()
+        }
+    }
+
+    /// Whether our dynamics move the arm in this configuration.
+    fn native_dynamics(&self) -> Option<&ArmDynamics> {
+        match self.config.arm_dynamics {
+            ArmDynamicsKind::Native => self.dynamics.as_ref(),
+            ArmDynamicsKind::Rapier => None,
+        }
+    }
+
+    /// Whether a joint of state (q, qd) is within two physics steps (plus a milliradian)
+    /// of a limit, where rapier's limit constraints must take over.
+    fn near_limit(&self, q: &[f64; NUM_JOINTS], qd: &[f64; NUM_JOINTS]) -> bool {
+        let dt = self.config.physics_dt;
+        q.iter()
+            .zip(qd)
+            .zip(&self.model.limits)
+            .any(|((&q, &v), &(lo, hi))| {
+                let margin = 2.0 * v.abs() * dt + 1e-3;
+                q - lo < margin || hi - q < margin
+            })
+    }
+
+    /// Puts the arm of `world` (still in the template's initial configuration, at rest) in
+    /// the state (q, qd).
+    fn load_arm_state(
+        &self,
+        world: &mut PhysicsWorld,
+        q: &[f64; NUM_JOINTS],
+        qd: &[f64; NUM_JOINTS],
+    ) {
+        if let Some(mb) = world.multibody_joints.get_multibody_mut(self.multibody) {
+            let mut disp: Vec<Real> = vec![0.0; mb.ndofs()];
+            for j in 0..NUM_JOINTS {
+                disp[self.joint_dofs[j]] = (q[j] - self.initial_q[j]) as Real;
+            }
+            mb.apply_displacements(&disp);
+            let mut v = mb.generalized_velocity_mut();
+            for j in 0..NUM_JOINTS {
+                v[self.joint_dofs[j]] = qd[j] as Real;
+            }
+            mb.forward_kinematics(&world.bodies, false);
+            mb.update_rigid_bodies(&mut world.bodies, true);
+        }
     }
 
     /// The configuration (validated).
@@ -690,15 +793,7 @@ impl TballSim {
     ) -> Result<Episode, TballError> {
         let cfg = &self.config;
         desired.validate(cfg.policy_dt)?;
-        let mut world = PhysicsWorld {
-            gravity: Vector::new(0.0, 0.0, -(cfg.gravity as Real)),
-            integration_parameters: self.integration,
-            bodies: self.bodies.clone(),
-            colliders: self.colliders.clone(),
-            impulse_joints: self.impulse_joints.clone(),
-            multibody_joints: self.multibodies.clone(),
-            ..Default::default()
-        };
+        let mut world = self.template_world();
         let dt = cfg.physics_dt;
         let substeps = cfg.substeps();
         let swing_steps = (cfg.episode_duration / dt).round() as usize;
@@ -743,17 +838,26 @@ impl TballSim {
         if !ball_in {
             self.set_ball_in_world(&mut world, false);
         }
+        // The arm's state while our dynamics move it (`None`: rapier's multibody does).
+        let native = self.native_dynamics();
+        let mut own_state = native.map(|_| (self.initial_q, [0.0; NUM_JOINTS]));
+        let mut rapier_steps = 0usize;
 
         for step in 0..swing_steps + flight_steps {
             let t = step as f64 * dt;
             let in_swing = step < swing_steps;
             let d = desired.sample(t);
-            let (q, qd) = self.joint_state(&world);
+            let (q, qd) = own_state.unwrap_or_else(|| self.joint_state(&world));
             if q.iter().chain(qd.iter()).any(|v| !v.is_finite()) {
                 return Err(TballError::Diverged { step });
             }
-            if !ball_in && self.model.hand_bat_distance(&q, &cfg.tee_position) < cfg.contact_window
-            {
+            let near_ball = !ball_in
+                && self.model.hand_bat_distance(&q, &cfg.tee_position) < cfg.contact_window;
+            if own_state.is_some() && (near_ball || self.near_limit(&q, &qd)) {
+                self.load_arm_state(&mut world, &q, &qd);
+                own_state = None;
+            }
+            if near_ball {
                 ball_in = true;
                 self.set_ball_in_world(&mut world, true);
             }
@@ -769,7 +873,7 @@ impl TballSim {
                 && step % substeps == 0
                 && in_swing
             {
-                self.record_frame(&world, rec, t, (q, qd), (d.q, d.qd));
+                self.record_frame(&world, own_state.is_some(), rec, t, (q, qd), (d.q, d.qd));
             }
 
             // Controller.
@@ -792,10 +896,22 @@ impl TballSim {
                     }
                 }
             }
+            steps_done = step + 1;
+            if let (Some(dynamics), Some((q, qd))) = (native, own_state.as_mut()) {
+                // Nothing else moves: the ball rests out of the physics.
+                if !dynamics.step(q, qd, &tau, dt, cfg.solver_iterations, Default::default()) {
+                    return Err(TballError::Diverged { step });
+                }
+                // Nothing touched the ball yet, so the episode ends with the swing.
+                if steps_done >= swing_steps {
+                    break;
+                }
+                continue;
+            }
             self.apply_joint_torques(&mut world, &tau);
 
             world.step();
-            steps_done = step + 1;
+            rapier_steps += 1;
             let now = steps_done as f64 * dt;
 
             // Contacts between the arm and the ball.
@@ -857,9 +973,17 @@ impl TballSim {
             }
         }
         if let Some(rec) = recording.as_mut() {
-            let state = self.joint_state(&world);
+            let state = own_state.unwrap_or_else(|| self.joint_state(&world));
             let d = desired.sample(steps_done as f64 * dt);
-            self.record_frame(&world, rec, steps_done as f64 * dt, state, (d.q, d.qd));
+            let native = own_state.is_some();
+            self.record_frame(
+                &world,
+                native,
+                rec,
+                steps_done as f64 * dt,
+                state,
+                (d.q, d.qd),
+            );
             if let Some((t, p, v)) = &release {
                 rec.flight = ballistic_flight(*p, *v, cfg.gravity, cfg.ground_z, *t, cfg.policy_dt);
             }
@@ -886,18 +1010,30 @@ impl TballSim {
             tracking_rms_per_joint: per_joint,
             saturated,
             physics_steps: steps_done,
+            rapier_steps,
             recording,
         })
     }
 
     /// Takes the ball and the arm's colliders out of the physics (`inside = false`: the
-    /// ball body is disabled at rest on the tee, the colliders leave collision detection)
-    /// or puts them back.
+    /// ball body is disabled at rest on the tee, the arm's colliders collide with nothing)
+    /// or puts them back. The arm's colliders stay enabled: they carry the links' mass
+    /// ([`attach_mass_properties`]), and a disabled collider's mass leaves its body (a
+    /// massless multibody whose state rapier soon turns to NaN).
     fn set_ball_in_world(&self, world: &mut PhysicsWorld, inside: bool) {
         world.bodies[self.ball_body].set_enabled(inside);
+        self.set_arm_collisions(world, inside);
+    }
+
+    fn set_arm_collisions(&self, world: &mut PhysicsWorld, on: bool) {
+        let filter = if on { GROUP_BALL } else { Group::NONE };
         for &(c, _) in &self.arm_colliders {
             if let Some(col) = world.colliders.get_mut(c) {
-                col.set_enabled(inside);
+                col.set_collision_groups(InteractionGroups::new(
+                    GROUP_ARM,
+                    filter,
+                    InteractionTestMode::And,
+                ));
             }
         }
     }
@@ -922,10 +1058,11 @@ impl TballSim {
     /// Simulates the arm alone (the ball is taken out of the world) from the state of
     /// `motion` for `motion.steps` physics steps of [`TballConfig::physics_dt`], with the
     /// joint torques `torque(k, t_k, q_k, qd_k)` held constant over step k (zero-order hold;
-    /// no effort clamp, no controller). The dynamics are the episodes' own: the same
-    /// multibody, joint damping ([`TballConfig::joint_damping`]), solver settings and
-    /// integrator (rapier's semi-implicit Euler over `solver_iterations` substeps, with
-    /// implicit damping and a linearised implicit Coriolis term). With `motion.gravity`
+    /// no effort clamp, no controller). The dynamics are the episodes' own
+    /// ([`TballConfig::arm_dynamics`]): the same chain, joint damping
+    /// ([`TballConfig::joint_damping`]) and integrator (semi-implicit Euler over
+    /// `solver_iterations` substeps with implicit damping; rapier's multibody also linearises
+    /// the Coriolis term implicitly), and the same hand-over to rapier near a joint limit. With `motion.gravity`
     /// false the links feel no gravity, as in the episodes (ideal gravity compensation);
     /// with true they fall under [`TballConfig::gravity`]. Used to cross-check the
     /// dynamics against another simulator (`tests/mujoco_crosscheck.py`).
@@ -951,37 +1088,24 @@ impl TballSim {
             });
         }
         let cfg = &self.config;
-        let mut world = PhysicsWorld {
-            gravity: Vector::new(0.0, 0.0, -(cfg.gravity as Real)),
-            integration_parameters: self.integration,
-            bodies: self.bodies.clone(),
-            colliders: self.colliders.clone(),
-            impulse_joints: self.impulse_joints.clone(),
-            multibody_joints: self.multibodies.clone(),
-            ..Default::default()
-        };
+        let mut world = self.template_world();
         world.bodies[self.ball_body].set_enabled(false);
         let scale = if motion.gravity { 1.0 } else { 0.0 };
         for &h in &self.link_bodies {
             world.bodies[h].set_gravity_scale(scale, false);
         }
-        if let Some(mb) = world.multibody_joints.get_multibody_mut(self.multibody) {
-            if !motion.joint_limits {
-                for link in mb.links_mut() {
-                    link.joint.data.limit_axes = JointAxesMask::empty();
-                }
+        if !motion.joint_limits
+            && let Some(mb) = world.multibody_joints.get_multibody_mut(self.multibody)
+        {
+            for link in mb.links_mut() {
+                link.joint.data.limit_axes = JointAxesMask::empty();
             }
-            let mut disp: Vec<Real> = vec![0.0; mb.ndofs()];
-            for j in 0..NUM_JOINTS {
-                disp[self.joint_dofs[j]] = (motion.q0[j] - self.initial_q[j]) as Real;
-            }
-            mb.apply_displacements(&disp);
-            let mut v = mb.generalized_velocity_mut();
-            for j in 0..NUM_JOINTS {
-                v[self.joint_dofs[j]] = motion.qd0[j] as Real;
-            }
-            mb.forward_kinematics(&world.bodies, false);
-            mb.update_rigid_bodies(&mut world.bodies, true);
+        }
+        let gravity = nalgebra::Vector3::new(0.0, 0.0, -cfg.gravity * scale as f64);
+        let native = self.native_dynamics();
+        let mut own_state = native.map(|_| (motion.q0, motion.qd0));
+        if own_state.is_none() {
+            self.load_arm_state(&mut world, &motion.q0, &motion.qd0);
         }
         let dt = cfg.physics_dt;
         let mut out = ArmTrajectory {
@@ -991,7 +1115,7 @@ impl TballSim {
         };
         for k in 0..=motion.steps {
             let t = k as f64 * dt;
-            let (q, qd) = self.joint_state(&world);
+            let (q, qd) = own_state.unwrap_or_else(|| self.joint_state(&world));
             if q.iter().chain(qd.iter()).any(|v| !v.is_finite()) {
                 return Err(TballError::Diverged { step: k });
             }
@@ -1001,7 +1125,17 @@ impl TballSim {
             if k == motion.steps {
                 break;
             }
+            if own_state.is_some() && motion.joint_limits && self.near_limit(&q, &qd) {
+                self.load_arm_state(&mut world, &q, &qd);
+                own_state = None;
+            }
             let tau = torque(k, t, &q, &qd);
+            if let (Some(dynamics), Some((q, qd))) = (native, own_state.as_mut()) {
+                if !dynamics.step(q, qd, &tau, dt, cfg.solver_iterations, gravity) {
+                    return Err(TballError::Diverged { step: k });
+                }
+                continue;
+            }
             self.apply_joint_torques(&mut world, &tau);
             world.step();
         }
@@ -1056,21 +1190,31 @@ impl TballSim {
         info
     }
 
+    /// Records one frame; `native`: the arm's poses follow from our forward kinematics of
+    /// `measured` (rapier's bodies then still hold the initial configuration).
     fn record_frame(
         &self,
         world: &PhysicsWorld,
+        native: bool,
         rec: &mut Recording,
         t: f64,
         measured: ([f64; NUM_JOINTS], [f64; NUM_JOINTS]),
         desired: ([f64; NUM_JOINTS], [f64; NUM_JOINTS]),
     ) {
         rec.times.push(t);
-        rec.link_poses.push(
+        let poses = if native {
+            let chain = self.model.link_poses(&measured.0);
+            self.chain_index
+                .iter()
+                .map(|&k| RecPose::from_isometry(&chain[k]))
+                .collect()
+        } else {
             self.link_bodies
                 .iter()
                 .map(|h| RecPose::from_rapier(world.bodies[*h].position()))
-                .collect(),
-        );
+                .collect()
+        };
+        rec.link_poses.push(poses);
         rec.ball.push(RecPose::from_rapier(
             world.bodies[self.ball_body].position(),
         ));
@@ -1105,5 +1249,122 @@ mod tests {
             assert!((got - want).abs() < 1e-9, "{diag:?}");
         }
         assert!((mp.local_com.z + 0.045).abs() < 1e-7);
+    }
+
+    /// The recording of a native step draws the links where rapier's bodies would be: our
+    /// forward kinematics and rapier's poses of the template agree (f32 rounding).
+    #[test]
+    fn native_link_poses_are_rapiers() {
+        let sim = TballSim::from_urdf_str(ARM7_URDF, TballConfig::default()).unwrap();
+        let chain = sim.model.link_poses(&sim.initial_q);
+        for (i, &h) in sim.link_bodies.iter().enumerate() {
+            let ours = RecPose::from_isometry(&chain[sim.chain_index[i]]);
+            let theirs = RecPose::from_rapier(sim.bodies[h].position());
+            for k in 0..3 {
+                assert!((ours.translation[k] - theirs.translation[k]).abs() < 1e-5);
+            }
+            let dot: f64 = (0..4).map(|k| ours.rotation[k] * theirs.rotation[k]).sum();
+            assert!(dot.abs() > 1.0 - 1e-6, "link {i}: {ours:?} {theirs:?}");
+        }
+    }
+
+    /// The settled ball stays where it is: a second of rapier moves it by less than a
+    /// micrometre, so keeping it out of the physics until the bat comes near changes nothing.
+    #[test]
+    fn the_settled_ball_rests_on_the_tee() {
+        let sim = TballSim::from_urdf_str(ARM7_URDF, TballConfig::default()).unwrap();
+        let mut world = sim.template_world();
+        sim.set_arm_collisions(&mut world, false);
+        let start = world.bodies[sim.ball_body].translation();
+        for _ in 0..400 {
+            world.step();
+        }
+        let moved = (world.bodies[sim.ball_body].translation() - start).length();
+        assert!(moved < 1e-6, "{moved} m");
+    }
+
+    /// Native and rapier arm dynamics integrate the same motion: free motion with gravity
+    /// from a moving state for 0.5 s, each extrapolated to zero step from 1e-4 and 2e-4 s
+    /// (Richardson; both are first order, and at 1e-4 s each is still about 2e-3 rad from
+    /// the exact motion, tests/mujoco_crosscheck.py), agree to 1e-3 rad.
+    #[test]
+    fn native_and_rapier_arms_agree() {
+        let run = |kind, dt: f64| {
+            let config = TballConfig {
+                physics_dt: dt,
+                policy_dt: 0.01,
+                arm_dynamics: kind,
+                ..TballConfig::default()
+            };
+            let sim = TballSim::from_urdf_str(ARM7_URDF, config).unwrap();
+            let motion = ArmMotion {
+                q0: [-0.8, -0.4, -0.5, 1.6, -0.6, 0.4, -0.2],
+                qd0: [1.0, 0.5, -0.8, -0.5, 1.0, -0.5, 0.3],
+                steps: (0.5 / dt).round() as usize,
+                gravity: true,
+                joint_limits: false,
+            };
+            sim.arm_motion(&motion, |_, _, _, _| [0.0; NUM_JOINTS])
+                .unwrap()
+                .q
+        };
+        let extrapolated = |kind| {
+            let (fine, coarse) = (run(kind, 1e-4), run(kind, 2e-4));
+            coarse
+                .iter()
+                .enumerate()
+                .map(|(k, c)| -> [f64; NUM_JOINTS] {
+                    std::array::from_fn(|j| 2.0 * fine[2 * k][j] - c[j])
+                })
+                .collect::<Vec<_>>()
+        };
+        let (a, b) = (
+            extrapolated(ArmDynamicsKind::Native),
+            extrapolated(ArmDynamicsKind::Rapier),
+        );
+        let worst = a
+            .iter()
+            .zip(&b)
+            .flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u - v).abs()))
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-3, "{worst} rad");
+    }
+
+    /// A joint driven into its limit is handed to rapier, whose limit holds it.
+    #[test]
+    fn a_joint_limit_hands_the_arm_to_rapier() {
+        let sim = TballSim::from_urdf_str(ARM7_URDF, TballConfig::default()).unwrap();
+        let (lo, hi) = sim.model.limits[3];
+        let mut q0 = sim.initial_q;
+        q0[3] = hi - 0.05;
+        let mut qd0 = [0.0; NUM_JOINTS];
+        qd0[3] = 5.0;
+        let motion = ArmMotion {
+            q0,
+            qd0,
+            steps: 200,
+            gravity: false,
+            joint_limits: true,
+        };
+        let traj = sim
+            .arm_motion(&motion, |_, _, _, _| [0.0; NUM_JOINTS])
+            .unwrap();
+        let top = traj.q.iter().map(|q| q[3]).fold(f64::MIN, f64::max);
+        assert!(top <= hi + 0.02 && top > hi - 0.01, "{lo} {hi} {top}");
+    }
+
+    #[test]
+    fn the_native_arm_needs_a_finite_contact_window() {
+        let config = TballConfig {
+            contact_window: f64::INFINITY,
+            ..TballConfig::default()
+        };
+        assert!(matches!(
+            TballSim::from_urdf_str(ARM7_URDF, config),
+            Err(TballError::InvalidConfig {
+                name: "contact_window",
+                ..
+            })
+        ));
     }
 }
