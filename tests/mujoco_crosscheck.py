@@ -2,8 +2,10 @@
 """Cross-checks the rapier arm of the T-ball task (paper Section 5.2) against MuJoCo.
 
 The same robots/arm7.urdf is loaded by MuJoCo (its URDF importer, as is: 7 hinge
-joints, 6.06 kg of moving links, the bat fused into the hand) and simulated by our
-rapier multibody through `cargo run -p motorskill-sim --example arm_trajectory`, with
+joints, 6.06 kg of moving links, the bat fused into the hand) and simulated by both arm
+dynamics of the episodes, ours (`--arm-dynamics native`, away from the ball and the
+joint limits) and rapier's multibody (`--arm-dynamics rapier`, which takes over near
+them), through `cargo run -p motorskill-sim --example arm_trajectory`, with
 the joint damping and armature read back from rapier, the same gravity, the same
 zero-order-hold joint torques (held over each rapier physics step) and no contacts
 and no joint limits in either (`--limits 0`; inside the limits rapier's limit
@@ -12,20 +14,20 @@ limit, and a limit impact is a contact model, not the dynamics checked here).
 
 For every case (free motion from several states with zero torque, with gravity and
 with the episodes' ideal gravity compensation; motion under sinusoidal torques) the
-reference is MuJoCo's RK4 at 2.5e-5 s. rapier's time stepping is first order (one
-semi-implicit Euler step per physics step, implicit damping, linearised implicit
-Coriolis), so its trajectory is q(h) = q + C h + O(h^2) with h = physics_dt:
+reference is MuJoCo's RK4 at 2.5e-5 s. Both time steppings are first order (semi-implicit
+Euler substeps, implicit damping; rapier also linearises the Coriolis term implicitly),
+so a trajectory is q(h) = q + C h + O(h^2) with h = physics_dt:
 
 1. model: the Richardson extrapolation 2 q(1e-4 s) - q(2e-4 s), which cancels the
    first-order term of the integrator and of the torque's zero-order hold, against
    the reference under the continuous torque profile (held per 2.5e-5 s only):
    max |dq| <= 1e-3 rad over 0.5 s (`SMALL_STEP_TOL`). This is the check of the
    dynamics (masses, inertias, joint frames, damping, gravity, Coriolis terms).
-2. small step: rapier at 1e-4 s against the reference with the same zero-order hold.
+2. small step: each engine at 1e-4 s against the reference with the same zero-order hold.
    Its error is the integrator's: asserted first order (the error at 2e-4 s is
    `FIRST_ORDER` = 1.6-2.4 times the error at 1e-4 s); below 1e-3 rad for all but the
    fastest cases (printed).
-3. episode step: rapier at the episodes' 0.0025 s (and 0.00125 s) against the
+3. episode step: each engine at the episodes' 0.0025 s (and 0.00125 s) against the
    reference with that hold: first order again, and bounded by the first-order
    prediction from the small step, e(0.0025) <= 1.3 * 25 * e(1e-4 s) (`PREDICTION_SLACK`).
 
@@ -34,7 +36,7 @@ principal moment is a double one, its moments about the wrong axes) check 1 fail
 1e-2 to 8e-2 rad whatever the step.
 
 Finally it times MuJoCo's step for the arm plus a ball on a tee (Euler, 0.0025 s,
-contacts on, C loop `mj_step(nstep=...)`), to compare with rapier's criterion bench
+contacts on, C loop `mj_step(nstep=...)`), to compare with our criterion bench
 (`cargo bench -p motorskill-sim --bench tball_episode`).
 
 Exits 0 with "N passed, 0 failed" or non-zero with the failing checks.
@@ -65,6 +67,9 @@ REF_DT = 2.5e-5
 SMALL_STEP_TOL = 1e-3
 FIRST_ORDER = (1.6, 2.4)
 PREDICTION_SLACK = 1.3
+# Both arm dynamics of the episodes (`--arm-dynamics`): ours, which moves the arm away from
+# the ball and the joint limits, and rapier's multibody, which takes over near them.
+ENGINES = ("native", "rapier")
 
 # Initial states (rad, rad/s) and torque profiles. Amplitudes are in N m; the wrist's
 # are small because its links are light.
@@ -100,12 +105,12 @@ def rapier_command():
             "--example", "arm_trajectory", "--"]
 
 
-def run_rapier(case, physics_dt, solver_iterations=4):
+def run_rapier(case, physics_dt, engine, solver_iterations=4):
     cmd = rapier_command() + [
            "--q0", fmt_list(case["q0"]), "--qd0", fmt_list(case["qd0"]),
            "--duration", repr(DURATION), "--physics-dt", repr(physics_dt),
            "--solver-iterations", str(solver_iterations), "--gravity", str(case["gravity"]),
-           "--limits", "0"]
+           "--limits", "0", "--arm-dynamics", engine]
     for key in ("amp", "freq", "phase"):
         if key in case:
             cmd += ["--" + key, fmt_list(case[key])]
@@ -216,45 +221,48 @@ def main():
     print(f"mujoco {mujoco.__version__}, numpy {np.__version__}")
     rk4 = mujoco.mjtIntegrator.mjINT_RK4
     rows = []
+    steps = (SMALL_DT, 2 * SMALL_DT, DEFAULT_DT / 2, DEFAULT_DT)
     for case in CASES:
-        name = case["name"]
-        runs = {h: run_rapier(case, h) for h in (SMALL_DT, 2 * SMALL_DT, DEFAULT_DT / 2, DEFAULT_DT)}
-        r_small = runs[SMALL_DT]
-        if any(not np.allclose(r["damping"], r_small["damping"]) for r in runs.values()):
-            raise SystemExit("mujoco_crosscheck: damping differs between runs")
-        # References: RK4 at 2.5e-5 s with the torque held per rapier step of the run
-        # compared, and with the torque held per 2.5e-5 s only (continuous profile).
-        err = {}
-        for h, r in runs.items():
-            ref, _ = run_mujoco(case, r_small, rk4, REF_DT, h)
-            err[h] = np.abs(r["q"] - ref).max(axis=0)
-        cont, _ = run_mujoco(case, r_small, rk4, REF_DT, REF_DT)
-        every = int(round(2 * SMALL_DT / REF_DT))
-        extrapolated = 2.0 * r_small["q"][::2] - runs[2 * SMALL_DT]["q"]
-        e_model = np.abs(extrapolated - cont[::every]).max(axis=0)
-        travel = np.abs(cont - cont[0]).max()
-        e1, e2 = err[SMALL_DT].max(), err[2 * SMALL_DT].max()
-        eh, ed = err[DEFAULT_DT / 2].max(), err[DEFAULT_DT].max()
-        prediction = PREDICTION_SLACK * (DEFAULT_DT / SMALL_DT) * e1
-        rows.append((name, travel, e_model.max(), e1, e2, eh, ed, prediction))
-        per_joint = " ".join(f"{v:.1e}" for v in e_model)
-        check(e_model.max() <= SMALL_STEP_TOL,
-              f"{name}: model, extrapolated rapier vs MuJoCo: max |dq| = {e_model.max():.2e} rad "
-              f"<= {SMALL_STEP_TOL:.0e} (per joint {per_joint})")
-        lo, hi = FIRST_ORDER
-        check(lo <= e2 / e1 <= hi,
-              f"{name}: small step first order: {e2:.2e} at {2 * SMALL_DT} s / {e1:.2e} at "
-              f"{SMALL_DT} s = {e2 / e1:.2f} in [{lo}, {hi}]")
-        check(lo <= ed / eh <= hi,
-              f"{name}: episode step first order: {ed:.2e} at {DEFAULT_DT} s / {eh:.2e} at "
-              f"{DEFAULT_DT / 2} s = {ed / eh:.2f} in [{lo}, {hi}]")
-        check(ed <= prediction,
-              f"{name}: episode step error {ed:.2e} rad <= first-order prediction "
-              f"{PREDICTION_SLACK} * {DEFAULT_DT / SMALL_DT:.0f} * {e1:.2e} = {prediction:.2e}")
+        refs, cont = {}, None
+        for engine in ENGINES:
+            name = f"{case['name']} [{engine}]"
+            runs = {h: run_rapier(case, h, engine) for h in steps}
+            r_small = runs[SMALL_DT]
+            if any(not np.allclose(r["damping"], r_small["damping"]) for r in runs.values()):
+                raise SystemExit("mujoco_crosscheck: damping differs between runs")
+            # References (the same for both engines): RK4 at 2.5e-5 s with the torque held
+            # per physics step of the run compared, and with the torque held per 2.5e-5 s
+            # only (continuous profile).
+            if cont is None:
+                refs = {h: run_mujoco(case, r_small, rk4, REF_DT, h)[0] for h in steps}
+                cont, _ = run_mujoco(case, r_small, rk4, REF_DT, REF_DT)
+            err = {h: np.abs(r["q"] - refs[h]).max(axis=0) for h, r in runs.items()}
+            every = int(round(2 * SMALL_DT / REF_DT))
+            extrapolated = 2.0 * r_small["q"][::2] - runs[2 * SMALL_DT]["q"]
+            e_model = np.abs(extrapolated - cont[::every]).max(axis=0)
+            travel = np.abs(cont - cont[0]).max()
+            e1, e2 = err[SMALL_DT].max(), err[2 * SMALL_DT].max()
+            eh, ed = err[DEFAULT_DT / 2].max(), err[DEFAULT_DT].max()
+            prediction = PREDICTION_SLACK * (DEFAULT_DT / SMALL_DT) * e1
+            rows.append((name, travel, e_model.max(), e1, e2, eh, ed, prediction))
+            per_joint = " ".join(f"{v:.1e}" for v in e_model)
+            check(e_model.max() <= SMALL_STEP_TOL,
+                  f"{name}: model, extrapolated vs MuJoCo: max |dq| = {e_model.max():.2e} rad "
+                  f"<= {SMALL_STEP_TOL:.0e} (per joint {per_joint})")
+            lo, hi = FIRST_ORDER
+            check(lo <= e2 / e1 <= hi,
+                  f"{name}: small step first order: {e2:.2e} at {2 * SMALL_DT} s / {e1:.2e} at "
+                  f"{SMALL_DT} s = {e2 / e1:.2f} in [{lo}, {hi}]")
+            check(lo <= ed / eh <= hi,
+                  f"{name}: episode step first order: {ed:.2e} at {DEFAULT_DT} s / {eh:.2e} at "
+                  f"{DEFAULT_DT / 2} s = {ed / eh:.2f} in [{lo}, {hi}]")
+            check(ed <= prediction,
+                  f"{name}: episode step error {ed:.2e} rad <= first-order prediction "
+                  f"{PREDICTION_SLACK} * {DEFAULT_DT / SMALL_DT:.0f} * {e1:.2e} = {prediction:.2e}")
 
     print()
-    print("| case | max travel (rad) | model: extrapolated rapier vs MuJoCo | rapier 1e-4 s "
-          "| rapier 2e-4 s | rapier 0.00125 s | rapier 0.0025 s | bound at 0.0025 s |")
+    print("| case [arm dynamics] | max travel (rad) | model: extrapolated vs MuJoCo | 1e-4 s "
+          "| 2e-4 s | 0.00125 s | 0.0025 s | bound at 0.0025 s |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for name, travel, m, e1, e2, eh, ed, pred in rows:
         print(f"| {name} | {travel:.3f} | {m:.2e} | {e1:.2e} | {e2:.2e} | {eh:.2e} | {ed:.2e} "

@@ -13,7 +13,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use motorskill_estimators::learn::{LearnConfig, MethodKind, Problem, Task};
 use motorskill_primitives::rollout::NoiseSharing;
-use motorskill_sim::tball::{ARM7_URDF, TballConfig, TballSim};
+use motorskill_sim::tball::{ARM7_URDF, ArmDynamicsKind, TballConfig, TballSim};
 use motorskill_sim::tball_task::{JointScales, TballNoise, TballTask};
 
 use crate::experiment::tball::{
@@ -111,10 +111,15 @@ pub struct TballArgs {
     /// Physics time step in seconds (at most 1/240).
     #[arg(long, allow_negative_numbers = true)]
     pub physics_dt: Option<f64>,
-    /// Rapier solver iterations per physics step (rapier's substeps; accuracy
-    /// against speed) [default: 4].
+    /// Substeps per physics step, of rapier's solver and of our arm dynamics
+    /// alike (accuracy against speed) [default: 4].
     #[arg(long, allow_negative_numbers = true)]
     pub solver_iterations: Option<usize>,
+    /// What moves the arm outside the 0.3 m contact window around the ball:
+    /// our f64 chain dynamics (about four times faster) or rapier's multibody
+    /// throughout [default: native].
+    #[arg(long, value_enum)]
+    pub arm_dynamics: Option<ArmDynamicsArg>,
     /// Write an MCAP log: learning channels, and the best swing as a Foxglove 3-D scene.
     #[arg(long)]
     pub log: Option<PathBuf>,
@@ -131,6 +136,16 @@ pub enum NoiseArg {
     Shared,
     /// One draw per step and joint.
     Independent,
+}
+
+/// `--arm-dynamics`: what moves the arm away from the ball and the joint limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArmDynamicsArg {
+    /// Our dynamics of the chain; rapier's multibody near the ball or a joint limit.
+    Native,
+    /// rapier's multibody throughout.
+    Rapier,
 }
 
 /// `--joint-scales`: how σ is spread over the joints.
@@ -151,6 +166,12 @@ pub fn build_sim(args: &TballArgs) -> Result<TballSim> {
     }
     if let Some(n) = args.solver_iterations {
         config.solver_iterations = n;
+    }
+    if let Some(kind) = args.arm_dynamics {
+        config.arm_dynamics = match kind {
+            ArmDynamicsArg::Native => ArmDynamicsKind::Native,
+            ArmDynamicsArg::Rapier => ArmDynamicsKind::Rapier,
+        };
     }
     let sim = match &args.urdf {
         // Size and nesting checked before the XML parser sees it.
@@ -312,6 +333,8 @@ fn run_tball(args: &TballArgs) -> Result<()> {
             "urdf": args.urdf.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "bundled robots/arm7.urdf".into()),
             "physics_dt": task.sim().config().physics_dt,
             "solver_iterations": task.sim().config().solver_iterations,
+            "arm_dynamics": task.sim().config().arm_dynamics,
+            "contact_window": task.sim().config().contact_window,
             "policy_dt": task.sim().config().policy_dt,
         }
     });
