@@ -2,12 +2,14 @@
 //! `tball --rollouts 300 --seed 0 --seeds 10 --json` with the default method
 //! sends the ball at least 5.0 m in the median over the ten seeds and at
 //! least 4.5 m on every seed, every seed ending with at least 90 % of the
-//! best swing it met; and seed 0's run gives the same summary with 1 worker
-//! thread as inside the ten-seed run with 2.
+//! best swing it met, whose joints stay within their URDF velocity limits
+//! (the limits are not enforced: PoWER's long "hits" ask up to 13 times
+//! more, BENCHMARKS.md §2.3); and seed 0's run gives the same summary with 1
+//! worker thread as inside the ten-seed run with 2.
 //!
-//! Cost: 3 300 learning rollouts; about 40 s with the release binary and
-//! 65 s with the dev profile's on the 2-core box idle (one seed of 300
-//! rollouts: 3.7 s release, 5.5 s dev, 2026-12-18).
+//! Cost: 3 300 learning rollouts; about 9 s with the release binary on the
+//! 2-core box idle with our arm dynamics (2026-12-18, 05:15 UTC; 35 s with
+//! rapier's multibody throughout, 65 s then with the dev profile's).
 
 mod common;
 
@@ -53,6 +55,11 @@ fn ten_seeds_reach_five_metres_and_hold_for_any_thread_count() {
         assert!(
             f >= 0.9 * best,
             "seed {seed}: final {f} m below 90 % of the best {best} m"
+        );
+        let speed = s["speed_ratio"].as_f64().unwrap();
+        assert!(
+            speed <= 1.0,
+            "seed {seed}: a joint at {speed} times its URDF velocity limit"
         );
         finals.push(f);
     }

@@ -149,16 +149,17 @@ pub fn run_seed(
     let result = result?;
     // A final swing whose physics diverges is a miss, as during learning
     // ([`MissOnDivergence`](crate::experiment::tball_methods::MissOnDivergence)).
-    let (distance, hit, rms, max, diverged) = match task.swing(&result.theta, false) {
+    let (distance, hit, rms, max, speed, diverged) = match task.swing(&result.theta, false) {
         Ok(s) => (
             s.episode.distance,
             s.episode.hit,
             s.episode.tracking_rms,
             s.episode.tracking_max,
+            s.episode.speed_ratio,
             false,
         ),
         Err(e) if crate::experiment::tball_methods::is_divergence(&e) => {
-            (0.0, false, f64::NAN, f64::NAN, true)
+            (0.0, false, f64::NAN, f64::NAN, f64::NAN, true)
         }
         Err(e) => return Err(e.into()),
     };
@@ -173,6 +174,7 @@ pub fn run_seed(
         "steps": result.steps,
         "tracking_rms": rms,
         "tracking_max": max,
+        "speed_ratio": speed,
         "interrupted": result.stopped,
         "distance_curve": best.curve.iter().map(|(r, d)| serde_json::json!([r, d])).collect::<Vec<_>>(),
         "theta": result.theta,

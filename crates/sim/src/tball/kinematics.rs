@@ -34,6 +34,9 @@ pub(crate) struct ArmModel {
     pub limits: Vec<(f64, f64)>,
     /// Effort limits (N m) of the 7 revolute joints.
     pub efforts: Vec<f64>,
+    /// Velocity limits (rad/s) of the 7 revolute joints (infinite where the URDF gives none
+    /// or a non-positive one). Not enforced; [`super::Episode::speed_ratio`] reports them.
+    pub velocities: Vec<f64>,
     /// Name of the bat link.
     pub bat_link: String,
     /// Centre of the bat cylinder in the bat link frame.
@@ -97,6 +100,7 @@ impl ArmModel {
         let mut joint_names = Vec::new();
         let mut limits = Vec::new();
         let mut efforts = Vec::new();
+        let mut velocities = Vec::new();
         for j in path {
             let revolute = match j.joint_type {
                 urdf_rs::JointType::Revolute => {
@@ -124,6 +128,11 @@ impl ArmModel {
                     joint_names.push(j.name.clone());
                     limits.push((j.limit.lower, j.limit.upper));
                     efforts.push(j.limit.effort);
+                    velocities.push(if j.limit.velocity > 0.0 {
+                        j.limit.velocity
+                    } else {
+                        f64::INFINITY
+                    });
                     Some((axis, index))
                 }
                 urdf_rs::JointType::Fixed => None,
@@ -198,6 +207,7 @@ impl ArmModel {
             joint_names,
             limits,
             efforts,
+            velocities,
             bat_link: bat.name.clone(),
             bat_center: center,
             bat_axis: Unit::new_normalize(axis),

@@ -132,6 +132,10 @@ pub struct Episode {
     pub tracking_rms_per_joint: [f64; NUM_JOINTS],
     /// Number of (physics step, joint) pairs at which the torque hit the effort limit.
     pub saturated: usize,
+    /// Largest joint speed over the simulated swing relative to the joint's URDF velocity
+    /// limit (`max |qd_j| / velocity_j`; the limits are not enforced, so above 1 the swing
+    /// asks more of the arm than its URDF allows).
+    pub speed_ratio: f64,
     /// Physics steps simulated.
     pub physics_steps: usize,
     /// Of those, the steps rapier's multibody moved the arm (the others: our dynamics,
@@ -826,6 +830,7 @@ impl TballSim {
         let mut max_err = 0.0f64;
         let mut err_count = 0usize;
         let mut saturated = 0usize;
+        let mut speed_ratio = 0.0f64;
         let mut contact: Option<ContactInfo> = None;
         let mut last_touch: Option<usize> = None;
         let mut release: Option<(f64, [f64; 3], [f64; 3])> = None;
@@ -863,6 +868,7 @@ impl TballSim {
             }
             if in_swing {
                 for j in 0..NUM_JOINTS {
+                    speed_ratio = speed_ratio.max(qd[j].abs() / self.model.velocities[j]);
                     let e = d.q[j] - q[j];
                     sq_err[j] += e * e;
                     max_err = max_err.max(e.abs());
@@ -1009,6 +1015,7 @@ impl TballSim {
             tracking_max: max_err,
             tracking_rms_per_joint: per_joint,
             saturated,
+            speed_ratio,
             physics_steps: steps_done,
             rapier_steps,
             recording,
