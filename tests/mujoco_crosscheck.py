@@ -5,7 +5,7 @@ The same robots/arm7.urdf is loaded by MuJoCo (its URDF importer, as is: 7 hinge
 joints, 6.06 kg of moving links, the bat fused into the hand) and simulated by both arm
 dynamics of the episodes, ours (`--arm-dynamics native`, away from the ball and the
 joint limits) and rapier's multibody (`--arm-dynamics rapier`, which takes over near
-them), through `cargo run -p motorskill-sim --example arm_trajectory`, with
+them), through `cargo run --example arm_trajectory`, with
 the joint damping and armature read back from rapier, the same gravity, the same
 zero-order-hold joint torques (held over each rapier physics step) and no contacts
 and no joint limits in either (`--limits 0`; inside the limits rapier's limit
@@ -97,12 +97,15 @@ def fmt_list(v):
 
 
 def rapier_command():
-    """`cargo run` of the example (the dev profile CI builds for the tests; its dependencies, rapier among them, are optimised), or the binary named by ARM_TRAJECTORY_BIN."""
+    """`cargo run` of the example (the dev profile CI builds for the tests; its dependencies, rapier among them, are optimised), or the binary named by ARM_TRAJECTORY_BIN.
+
+    No `-p motorskill-sim`: selecting the package alone resolves the dependencies' features
+    apart from the workspace's and rebuilds rapier and everything under it a second time
+    (about 2 GB more in the target directory); without it the tests' build is reused."""
     binary = os.environ.get("ARM_TRAJECTORY_BIN")
     if binary:
         return [binary]
-    return ["cargo", "run", "--quiet", "--locked", "-p", "motorskill-sim",
-            "--example", "arm_trajectory", "--"]
+    return ["cargo", "run", "--quiet", "--locked", "--example", "arm_trajectory", "--"]
 
 
 def run_rapier(case, physics_dt, engine, solver_iterations=4):
