@@ -26,11 +26,11 @@
 use std::error::Error;
 use std::path::PathBuf;
 
-use motorskill_cli::log::{LogObserver, RunLog, read_log};
 use motorskill_estimators::EstimatorError;
 use motorskill_estimators::learn::{
     Batch, InvalidOption, LearnConfig, Method, Problem, Request, Update, learn,
 };
+use motorskill_log::{LogObserver, RunLog, read_log};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 use rand_chacha::ChaCha8Rng;

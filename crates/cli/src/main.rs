@@ -5,16 +5,16 @@
 //! long values cut) and ends the program with exit code 2; a usage error is
 //! the first paragraph of clap's message and a pointer to `--help`, also
 //! exit code 2. A command stopped by SIGINT, SIGTERM or SIGHUP prints one
-//! line and exits with 130, 143 or 129 ([`motorskill_cli::signals`]); a
+//! line and exits with 130, 143 or 129 ([`motorskill_io::signals`]); a
 //! closed standard output ends quietly with 141
-//! ([`motorskill_cli::stdio`]).
+//! ([`motorskill_io::stdio`]).
 
 use std::process::ExitCode;
 
 use clap::{CommandFactory, Parser, Subcommand};
-use motorskill_cli::signals::{self, Interrupted};
-use motorskill_cli::stdio::{self, CLOSED_STDOUT_EXIT, StdoutError};
-use motorskill_cli::util::cut_long;
+use motorskill_io::signals::{self, Interrupted};
+use motorskill_io::stdio::{self, CLOSED_STDOUT_EXIT, StdoutError};
+use motorskill_io::util::cut_long;
 
 use motorskill_cli::commands::{accuracy, compare, estimate, learn, optimum, plot, rollout, tball};
 
@@ -78,7 +78,7 @@ fn failure(err: &anyhow::Error) -> ExitCode {
     {
         return ExitCode::from(CLOSED_STDOUT_EXIT);
     }
-    let line = cut_long(&motorskill_cli::error_line(err));
+    let line = cut_long(&motorskill_io::error_line(err));
     if let Some(i) = err.chain().find_map(|c| c.downcast_ref::<Interrupted>()) {
         stdio::err(&line);
         return ExitCode::from(i.signal.exit_code());

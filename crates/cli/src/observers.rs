@@ -1,7 +1,7 @@
 //! Observers of the learning loop: a progress bar over the rollout budget
 //! (on a terminal only), the stop on SIGINT, SIGTERM or SIGHUP
-//! ([`crate::signals`]) and the stop of a diverging run (the MCAP logging
-//! observer is [`crate::log::LogObserver`]).
+//! ([`motorskill_io::signals`]) and the stop of a diverging run (the MCAP logging
+//! observer is [`motorskill_log::LogObserver`]).
 
 use std::io::IsTerminal;
 use std::ops::ControlFlow;
@@ -13,10 +13,10 @@ use motorskill_estimators::learn::{IterationInfo, Observer};
 
 /// Set by the first SIGINT, SIGTERM or SIGHUP; the learning loop stops at
 /// the next update. Asking for it switches the process to the graceful mode
-/// of [`crate::signals`] (a second signal still exits at once).
+/// of [`motorskill_io::signals`] (a second signal still exits at once).
 pub fn interrupt_flag() -> Arc<AtomicBool> {
-    crate::signals::graceful();
-    crate::signals::interrupt_flag()
+    motorskill_io::signals::graceful();
+    motorskill_io::signals::interrupt_flag()
 }
 
 /// Stops the run when a signal was received ([`interrupt_flag`]).
@@ -89,7 +89,7 @@ pub struct Divergence {
 }
 
 /// Stops a run whose gap exceeds `max_gap` (compare's rule,
-/// [`crate::constants::DIVERGED_GAP`]), whose return is not finite or whose
+/// [`motorskill_sim::results::DIVERGED_GAP`]), whose return is not finite or whose
 /// parameters leave `[-max_theta, max_theta]`.
 pub struct DivergenceObserver {
     /// Largest gap of a run that has not diverged.
@@ -101,11 +101,11 @@ pub struct DivergenceObserver {
 }
 
 impl DivergenceObserver {
-    /// With compare's gap rule and [`crate::limits::MAX_THETA`].
+    /// With compare's gap rule and [`motorskill_io::limits::MAX_THETA`].
     pub fn new() -> Self {
         Self {
-            max_gap: crate::constants::DIVERGED_GAP,
-            max_theta: crate::limits::MAX_THETA,
+            max_gap: motorskill_sim::results::DIVERGED_GAP,
+            max_theta: motorskill_io::limits::MAX_THETA,
             diverged: None,
         }
     }

@@ -142,12 +142,15 @@ pub struct LearnSettings {
 }
 
 impl LearnSettings {
-    /// Reads a TOML file (at most [`crate::limits::MAX_CONFIG_BYTES`], any
+    /// Reads a TOML file (at most [`motorskill_io::limits::MAX_CONFIG_BYTES`], any
     /// kind of file); unknown keys, wrong types and syntax errors are one
     /// line naming the line and the key, long values cut.
     pub fn from_toml_file(path: &std::path::Path) -> Result<Self> {
-        let text =
-            crate::limits::read_text_limited(path, crate::limits::MAX_CONFIG_BYTES, "config file")?;
+        let text = motorskill_io::limits::read_text_limited(
+            path,
+            motorskill_io::limits::MAX_CONFIG_BYTES,
+            "config file",
+        )?;
         toml::from_str(&text).map_err(|e| {
             let message = e.message().trim().replace('\n', " ");
             let at = match e.span() {
@@ -172,7 +175,7 @@ impl LearnSettings {
             anyhow::anyhow!(
                 "invalid config file {}: {at}{}",
                 path.display(),
-                crate::util::cut_long(&message)
+                motorskill_io::util::cut_long(&message)
             )
         })
     }

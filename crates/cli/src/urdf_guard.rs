@@ -13,7 +13,7 @@ use std::path::Path;
 
 use anyhow::{Result, bail};
 
-use crate::limits::{MAX_URDF_BYTES, read_text_limited};
+use motorskill_io::limits::{MAX_URDF_BYTES, read_text_limited};
 
 /// Deepest element nesting accepted (a URDF needs about 5: robot, link,
 /// visual, geometry, mesh).

@@ -228,7 +228,7 @@ fn check_log(path: &Path, rows: &[Vec<&str>]) {
             assert!((gap.log10() - lg).abs() < 1e-12);
         }
     }
-    let contents = motorskill_cli::log::read_log(path).unwrap();
+    let contents = motorskill_log::read_log(path).unwrap();
     assert!(contents.runs.keys().all(|r| !r.starts_with("median")));
     assert_eq!(contents.runs.len(), 3 + 2 * rows.len());
 }

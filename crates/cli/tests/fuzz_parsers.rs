@@ -9,11 +9,11 @@
 
 use std::io::Write as _;
 
-use motorskill_cli::log::{IterationRecord, RunLog, TrajectoryRecord, read_log};
 use motorskill_cli::settings::LearnSettings;
 use motorskill_cli::urdf_guard::nesting_depth;
 use motorskill_estimators::batch_file::{BatchFile, parse_batch_file};
 use motorskill_estimators::{EstimatorKind, GradientEstimator, Regularization};
+use motorskill_log::{IterationRecord, RunLog, TrajectoryRecord, read_log};
 use proptest::prelude::*;
 
 fn cases(default: u32) -> ProptestConfig {
@@ -35,7 +35,7 @@ fn cases(default: u32) -> ProptestConfig {
 
 #[track_caller]
 fn one_bounded_line(err: &anyhow::Error) {
-    let line = motorskill_cli::error_line(err);
+    let line = motorskill_io::error_line(err);
     assert!(!line.contains('\n'), "{line:?}");
     assert!(line.len() < 4000, "{} bytes", line.len());
 }
@@ -316,7 +316,7 @@ proptest! {
             Ok(contents) => {
                 let out = dir.path().join("figs");
                 std::fs::create_dir(&out).unwrap();
-                if let Err(e) = motorskill_cli::plot::figures_from_log(&contents, &out) {
+                if let Err(e) = motorskill_plot::figures_from_log(&contents, &out) {
                     one_bounded_line(&e);
                 }
             }
@@ -346,7 +346,7 @@ fn read_error_of(bytes: &[u8]) -> String {
     let err = read_log(&path).expect_err("a corrupt log must not read");
     let err = anyhow::Error::new(err);
     one_bounded_line(&err);
-    motorskill_cli::error_line(&err)
+    motorskill_io::error_line(&err)
 }
 
 /// Found by the fuzzer in CI: a chunk header claiming 7·10¹⁸ uncompressed

@@ -112,7 +112,7 @@ fn read_mcap(path: &Path) -> (usize, serde_json::Value) {
         m.unwrap();
         n += 1;
     }
-    let contents = motorskill_cli::log::read_log(path).unwrap();
+    let contents = motorskill_log::read_log(path).unwrap();
     (n, contents.results)
 }
 
@@ -854,7 +854,7 @@ fn row8_sigterm_on_compare_keeps_finished_cells() {
     }
     let (_, results) = read_mcap(&out_dir.join("compare.mcap"));
     assert!(results.is_object(), "no results record");
-    let contents = motorskill_cli::log::read_log(out_dir.join("compare.mcap")).unwrap();
+    let contents = motorskill_log::read_log(out_dir.join("compare.mcap")).unwrap();
     assert_eq!(contents.config["interrupted"], "SIGTERM");
     let finished: Vec<String> = contents.config["finished"]
         .as_array()

@@ -8,8 +8,8 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use motorskill_cli::log::foxglove::schemas::{official_schema, official_schema_names};
-use motorskill_cli::log::read_log;
+use motorskill_log::foxglove::schemas::{official_schema, official_schema_names};
+use motorskill_log::read_log;
 use serde_json::Value;
 
 mod common;
@@ -237,7 +237,7 @@ fn check_run_metadata(file: &Mcap, command: &str) {
     let config: Value = serde_json::from_str(&meta["config"]).unwrap();
     assert_eq!(config["command"], command);
     assert_eq!(meta["version"], env!("CARGO_PKG_VERSION"));
-    assert_eq!(meta["revision"], env!("MOTORSKILL_REVISION"));
+    assert_eq!(meta["revision"], motorskill_log::PROGRAM_REVISION);
     assert!(!meta["revision"].is_empty());
     let args: Vec<String> = serde_json::from_str(&meta["command_line"]).unwrap();
     assert!(args.len() >= 2, "{args:?}");
@@ -373,7 +373,7 @@ fn learn_log_follows_foxglove_rules() {
     assert_eq!(contents.config["command"], "learn");
     assert_eq!(
         contents.metadata["config"]["revision"],
-        env!("MOTORSKILL_REVISION")
+        motorskill_log::PROGRAM_REVISION
     );
 }
 

@@ -3,7 +3,7 @@
 mod common;
 
 use common::{fails_with, files_in, succeeds};
-use motorskill_cli::log::{IterationRecord, RunLog, TrajectoryRecord};
+use motorskill_log::{IterationRecord, RunLog, TrajectoryRecord};
 
 #[test]
 fn plot_reproduces_the_compare_figures() {

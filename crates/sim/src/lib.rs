@@ -20,6 +20,7 @@ pub mod accuracy;
 pub mod benchmark;
 pub mod benchmark_task;
 pub mod conditioning;
+pub mod results;
 #[cfg(feature = "tball")]
 pub mod tball;
 #[cfg(feature = "tball")]

@@ -9,15 +9,15 @@ use clap::Args;
 use motorskill_sim::accuracy::accuracy_until;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 
-use crate::limits::{
+use crate::observers::interrupt_flag;
+use crate::settings::{parse_policy, parse_task};
+use motorskill_io::limits::{
     MAX_BATCH, MAX_LIST, MAX_SEEDS, MAX_SIGMA, MIN_POSITIVE, check_batch_memory, check_count,
     check_range, check_threads, effective_threads,
 };
-use crate::observers::interrupt_flag;
-use crate::settings::{parse_policy, parse_task};
-use crate::signals::Interrupted;
-use crate::stdio::out;
-use crate::util::init_threads;
+use motorskill_io::signals::Interrupted;
+use motorskill_io::stdio::out;
+use motorskill_io::util::init_threads;
 
 /// Arguments of `motorskill accuracy`. It writes no file: SIGINT, SIGTERM
 /// or SIGHUP end it at once with exit code 130, 143 or 129.
@@ -117,7 +117,7 @@ pub fn run(args: &AccuracyArgs) -> Result<()> {
         }
     }
     out(&text)?;
-    if stopped && let Some(signal) = crate::signals::received() {
+    if stopped && let Some(signal) = motorskill_io::signals::received() {
         let done = rows
             .iter()
             .map(|r| r.batch)

@@ -5,7 +5,7 @@
 use anyhow::Result;
 
 use crate::experiment::compare::{self, CompareOptions};
-use crate::signals::Interrupted;
+use motorskill_io::signals::Interrupted;
 
 /// Arguments of `motorskill compare`: the experiment's options, declared
 /// once in [`CompareOptions`].
@@ -19,7 +19,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let s = staged.summary.clone();
     // The files first: a closed stdout must not cost the results.
     staged.install()?;
-    crate::stdio::out(&s.markdown)?;
+    motorskill_io::stdio::out(&s.markdown)?;
     if let Some(signal) = s.interrupted {
         // An interrupted comparison reports in its one error line.
         return Err(Interrupted {
@@ -34,7 +34,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         .into());
     }
     let total = s.tune_rollouts + s.eval_rollouts;
-    crate::stdio::err(&format!(
+    motorskill_io::stdio::err(&format!(
         "compare: {total} rollouts ({} tuning, {} evaluation) in {:.1} s: {:.0} rollouts/s",
         s.tune_rollouts,
         s.eval_rollouts,

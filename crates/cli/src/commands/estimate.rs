@@ -12,8 +12,10 @@ use motorskill_estimators::{
     EnacTv, Estimate, EstimatorKind, FiniteDifference, GradientEstimator, Regularization,
 };
 
-use crate::limits::{MAX_BATCH_FILE_BYTES, MAX_SIZE, MIN_POSITIVE, check_range, read_text_limited};
-use crate::stdio::out;
+use motorskill_io::limits::{
+    MAX_BATCH_FILE_BYTES, MAX_SIZE, MIN_POSITIVE, check_range, read_text_limited,
+};
+use motorskill_io::stdio::out;
 
 /// Arguments of `motorskill estimate`.
 #[derive(Debug, Args)]

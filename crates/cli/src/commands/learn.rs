@@ -10,16 +10,16 @@ use motorskill_estimators::learn::{LearnResult, Observer, Problem, Task, learn};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 
-use crate::limits::{
+use crate::observers::{DivergenceObserver, InterruptObserver, ProgressObserver, interrupt_flag};
+use crate::settings::LearnSettings;
+use motorskill_io::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_budget, check_count,
     check_range, check_threads,
 };
-use crate::log::{LogObserver, RunLog, TrajectoryRecord};
-use crate::observers::{DivergenceObserver, InterruptObserver, ProgressObserver, interrupt_flag};
-use crate::settings::LearnSettings;
-use crate::signals::{self, Interrupted};
-use crate::stdio::outln;
-use crate::util::init_threads;
+use motorskill_io::signals::{self, Interrupted};
+use motorskill_io::stdio::outln;
+use motorskill_io::util::init_threads;
+use motorskill_log::{LogObserver, RunLog, TrajectoryRecord};
 
 /// Arguments of `motorskill learn`. Every option of [`LearnSettings`] may
 /// also be set in a TOML file (`--config`); flags win over the file, the
@@ -59,7 +59,7 @@ pub fn resolve_settings(args: &LearnArgs) -> Result<LearnSettings> {
 }
 
 /// Checks settings (the flags, then the resolved ones) against the limits of
-/// [`crate::limits`], before anything is allocated.
+/// [`motorskill_io::limits`], before anything is allocated.
 pub fn check_settings(settings: &LearnSettings) -> Result<()> {
     let batch = settings
         .batch
@@ -205,7 +205,7 @@ pub fn run(args: &LearnArgs) -> Result<()> {
             "learning diverged at update {} after {} rollouts ({at}, limit gap {:e}); use a smaller step size or sigma{log_note}",
             d.iteration,
             d.rollouts,
-            crate::constants::DIVERGED_GAP
+            motorskill_sim::results::DIVERGED_GAP
         );
     }
     if args.json {
@@ -222,7 +222,7 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         );
         if log_to_stdout {
             // The MCAP stream owns stdout.
-            crate::stdio::err(&text);
+            motorskill_io::stdio::err(&text);
         } else {
             outln(&text)?;
         }

@@ -10,9 +10,9 @@ use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 use motorskill_sim::conditioning::{ExactAscent, conditioning};
 use serde_json::{Value, json};
 
-use crate::constants::THRESHOLDS;
 use crate::settings::{parse_policy, parse_task};
-use crate::stdio::out;
+use motorskill_io::stdio::out;
+use motorskill_sim::results::THRESHOLDS;
 
 /// Arguments of `motorskill optimum`.
 #[derive(Debug, Args)]

@@ -1,14 +1,14 @@
 //! `motorskill plot FILE.mcap [--out DIR]`: the figures of an existing log
-//! (which figures: [`crate::plot::from_log`]).
+//! (which figures: [`motorskill_plot::from_log`]).
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
 
-use crate::log::read_log;
-use crate::plot::figures_from_log;
-use crate::stdio;
+use motorskill_io::stdio;
+use motorskill_log::read_log;
+use motorskill_plot::figures_from_log;
 
 /// Arguments of `motorskill plot`.
 #[derive(Debug, Args)]

@@ -11,12 +11,12 @@ use motorskill_primitives::exploration::Exploration;
 use motorskill_primitives::rollout::Rollout;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 
-use crate::limits::{
+use crate::settings::{parse_policy, parse_task};
+use motorskill_io::limits::{
     MAX_SIGMA, MAX_THETA, MAX_THETA_BYTES, MIN_POSITIVE, check_range, read_text_limited,
 };
-use crate::output::{OutputFile, write_error};
-use crate::settings::{parse_policy, parse_task};
-use crate::stdio;
+use motorskill_io::output::{OutputFile, write_error};
+use motorskill_io::stdio;
 
 /// Arguments of `motorskill rollout`.
 #[derive(Debug, Args)]

@@ -21,16 +21,16 @@ use crate::experiment::tball::{
 };
 use crate::experiment::tball_method::StepShrink;
 use crate::experiment::tball_methods::{MethodOptions, build, dof_weight_scales, resolve};
-use crate::limits::{
+use crate::observers::interrupt_flag;
+use crate::settings::{StepKind, parse_method};
+use motorskill_io::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_count, check_range,
     check_threads,
 };
-use crate::log::RunLog;
-use crate::observers::interrupt_flag;
-use crate::output::check_writable;
-use crate::settings::{StepKind, parse_method};
-use crate::signals::Interrupted;
-use crate::util::init_threads;
+use motorskill_io::output::check_writable;
+use motorskill_io::signals::Interrupted;
+use motorskill_io::util::init_threads;
+use motorskill_log::RunLog;
 
 /// Arguments of `motorskill tball`.
 #[derive(Debug, Args, serde::Serialize)]
@@ -409,9 +409,9 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     }
     // Through `stdio`: a closed stdout ends quietly (141), a full one in one line.
     if args.json {
-        crate::stdio::outln(&summary.to_string())?;
+        motorskill_io::stdio::outln(&summary.to_string())?;
     } else {
-        crate::stdio::outln(&format!(
+        motorskill_io::stdio::outln(&format!(
             "imitation: {:.2} m ({}); after {} rollouts of {}: {:.2} m{} ({elapsed:.1} s)",
             imitation.episode.distance,
             if imitation.episode.hit {
@@ -431,7 +431,7 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     }
     if interrupted
         && interrupt.load(Ordering::SeqCst)
-        && let Some(signal) = crate::signals::received()
+        && let Some(signal) = motorskill_io::signals::received()
     {
         let log_note = match &args.log {
             Some(_) => written

@@ -51,13 +51,13 @@
 //! ([`MedianRecord`]: median and quartiles of the gap, the points of Fig. 4);
 //! runs `{policy}/{task}/{initial,analytic,optimum}` with the reference
 //! movements; written in log-time order, learning records first, movements
-//! after them on the movement clock, see the [`log`](crate::log) module),
+//! after them on the movement clock, see the [`log`](motorskill_log) module),
 //! `tuning.rs` (the tuned table in the format
 //! of `crates/sim/src/tuned.rs`), and the figures
 //! `fig4_learning_curves` (the paper's five), `fig4b_parameter_space` (the
 //! parameter-space methods with eNAC), `fig2_reach_{dmp,spline}` and
 //! `fig3_via_{dmp,spline}` (SVG and PNG), drawn from the log by
-//! [`crate::plot::figures_from_log`], exactly as `motorskill plot` does.
+//! [`motorskill_plot::figures_from_log`], exactly as `motorskill plot` does.
 //! Everything is written into a hidden staging directory inside `DIR` and
 //! moved into place only when complete. `DIR` must be new, empty, or hold
 //! an earlier comparison's outputs, which a complete run replaces as a
@@ -90,16 +90,16 @@ pub use super::runs::{Choice, CompareOptions, Config};
 use super::runs::{Outcome, Progress, run_one, run_settings, task_of};
 use super::table::{Row, results_csv, results_md, row_of, tuning_rs};
 use super::tuning::{TUNING_SEED_BASE, Tuned, arms_of, first_points, tune};
-use crate::constants::DIVERGED_GAP;
-use crate::limits::{
+use crate::settings::{DEFAULT_ROLLOUTS, LearnSettings, tuned};
+use motorskill_io::limits::{
     MAX_BATCH, MAX_ROLLOUTS, MAX_SEEDS, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory,
     check_count, check_range, check_threads, effective_threads,
 };
-use crate::log::{ChannelId, IterationRecord, LogMessage, RunLog, TrajectoryRecord, read_log};
-use crate::output::write_atomic;
-use crate::plot::figures_from_log;
-use crate::plot::from_log::{GapQuartiles, gap_quartiles};
-use crate::settings::{DEFAULT_ROLLOUTS, LearnSettings, tuned};
+use motorskill_io::output::write_atomic;
+use motorskill_log::{ChannelId, IterationRecord, LogMessage, RunLog, TrajectoryRecord, read_log};
+use motorskill_plot::figures_from_log;
+use motorskill_plot::from_log::{GapQuartiles, gap_quartiles};
+use motorskill_sim::results::DIVERGED_GAP;
 
 /// Topic prefix of the median learning curves of a compare log:
 /// `/median/{policy}/{task}/{method}`, one [`MedianRecord`] per update.
@@ -110,7 +110,7 @@ pub const MEDIAN_TOPIC_PREFIX: &str = "/median";
 /// `/median/{policy}/{task}/{method}`, logged at `iteration × 1 s` like
 /// the runs' iteration records. A value that is not finite (a quantile
 /// touching a diverged run, log₁₀ of 0 rollouts) is left out of the message,
-/// as in the standard records (see [`records`](crate::log::records)).
+/// as in the standard records (see [`records`](motorskill_log::records)).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MedianRecord {
     /// Update index.
@@ -436,7 +436,7 @@ fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir)> {
 /// removed again, with the staging directory, on failure). The files reach
 /// `out` only with [`Staged::install`].
 ///
-/// After SIGINT, SIGTERM or SIGHUP ([`crate::signals`], graceful mode from
+/// After SIGINT, SIGTERM or SIGHUP ([`motorskill_io::signals`], graceful mode from
 /// the start) every run stops at its next update and no new run starts; the
 /// comparison then writes what is finished: the configurations whose every
 /// seed ran its whole budget (table, figures), the log with every run done
@@ -444,7 +444,7 @@ fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir)> {
 /// `tuning.rs` only if the search itself was complete.
 /// [`Summary::interrupted`] names the signal.
 pub fn run(opts: &CompareOptions) -> Result<Staged> {
-    crate::signals::graceful();
+    motorskill_io::signals::graceful();
     validate(opts)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
@@ -517,9 +517,9 @@ pub fn run(opts: &CompareOptions) -> Result<Staged> {
     // A second signal ends compare at once: the staging folder goes with it,
     // and the output folder if this run created it and it is still empty.
     if created {
-        crate::signals::register_empty_dir_cleanup(&opts.out);
+        motorskill_io::signals::register_empty_dir_cleanup(&opts.out);
     }
-    let cleanup = crate::signals::register_cleanup(staging.path());
+    let cleanup = motorskill_io::signals::register_cleanup(staging.path());
     let result = pool.install(|| compare_into(opts, &configs, &tasks, tune_budget, staging.path()));
     match result {
         Ok((files, summary)) => Ok(Staged {
@@ -551,7 +551,7 @@ pub struct Summary {
     /// Wall-clock time of tuning and evaluation, s.
     pub elapsed_s: f64,
     /// The signal that stopped the comparison, if one did.
-    pub interrupted: Option<crate::signals::Signal>,
+    pub interrupted: Option<motorskill_io::signals::Signal>,
     /// Configurations finished (every seed ran its whole budget), of
     /// [`Summary::configurations`].
     pub finished: usize,
@@ -567,7 +567,7 @@ pub struct Staged {
     pub summary: Summary,
     files: Vec<PathBuf>,
     staging: tempfile::TempDir,
-    cleanup: crate::signals::CleanupToken,
+    cleanup: motorskill_io::signals::CleanupToken,
     out: PathBuf,
 }
 
@@ -578,7 +578,7 @@ impl Staged {
     /// of a policy not compared now, `.partial` files) are removed. A
     /// comparison stopped by a signal never replaces a file of an earlier
     /// run: what it kept goes beside it as `NAME.partial.EXT`
-    /// ([`crate::output::partial_path`]). Only regular files are renamed
+    /// ([`motorskill_io::output::partial_path`]). Only regular files are renamed
     /// over.
     pub fn install(self) -> Result<()> {
         let partial = self.summary.interrupted.is_some();
@@ -603,7 +603,7 @@ impl Staged {
         for (f, name) in self.files.iter().zip(&names) {
             let mut dest = self.out.join(name);
             if partial && dest.exists() {
-                dest = crate::output::partial_path(&dest);
+                dest = motorskill_io::output::partial_path(&dest);
             }
             if let Ok(m) = std::fs::symlink_metadata(&dest)
                 && !m.is_file()
@@ -613,7 +613,7 @@ impl Staged {
             std::fs::rename(f, &dest)
                 .with_context(|| format!("cannot write {}", dest.display()))?;
         }
-        crate::signals::forget_cleanup(self.cleanup);
+        motorskill_io::signals::forget_cleanup(self.cleanup);
         drop(self.staging);
         Ok(())
     }
@@ -663,7 +663,7 @@ fn compare_into(
     let tune_rollouts = progress.done.load(Ordering::Relaxed);
     // A signal during the search leaves it incomplete: no `tuning.rs`, and
     // no evaluation run starts.
-    let tuning_complete = crate::signals::received().is_none();
+    let tuning_complete = motorskill_io::signals::received().is_none();
 
     // Evaluation runs.
     progress.bar.set_message("comparing");
@@ -690,7 +690,7 @@ fn compare_into(
     }
     let eval_rollouts: u64 = runs.iter().map(|(_, o)| o.rollouts).sum();
     let elapsed = start.elapsed().as_secs_f64();
-    let interrupted = crate::signals::received();
+    let interrupted = motorskill_io::signals::received();
     // A configuration is finished when every seed ran its whole budget; only
     // finished ones enter the table, the medians and the figures.
     let finished: Vec<bool> = per_cfg

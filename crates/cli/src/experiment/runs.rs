@@ -12,9 +12,9 @@ use motorskill_estimators::learn::{IterationInfo, LearnError, MethodKind, learn}
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{PolicyKind, TaskKind};
 
-use crate::constants::DIVERGED_GAP;
-use crate::log::IterationRecord;
 use crate::settings::{LearnSettings, StepKind, parse_method, parse_policy, parse_task};
+use motorskill_log::IterationRecord;
+use motorskill_sim::results::DIVERGED_GAP;
 
 /// What to compare and how: the options of `motorskill compare`, declared
 /// once for the command line (clap) and the log's configuration record
@@ -99,7 +99,7 @@ pub(super) struct Outcome {
     /// Learning rollouts used.
     pub(super) rollouts: u64,
     /// Whether a signal stopped it before its budget
-    /// ([`crate::signals::received`]); such a run is not part of any
+    /// ([`motorskill_io::signals::received`]); such a run is not part of any
     /// result.
     pub(super) interrupted: bool,
 }
@@ -176,7 +176,7 @@ fn default_batch(method: MethodKind) -> Option<usize> {
 }
 
 /// Runs one learning run, collecting its iteration records. After a
-/// signal (SIGINT, SIGTERM, SIGHUP; [`crate::signals`]) it stops at the next
+/// signal (SIGINT, SIGTERM, SIGHUP; [`motorskill_io::signals`]) it stops at the next
 /// update, or does not start, and says so in [`Outcome::interrupted`].
 pub(super) fn run_one(
     task: &BenchmarkTask,
@@ -184,7 +184,7 @@ pub(super) fn run_one(
     progress: &Progress,
 ) -> Result<Outcome> {
     let config = settings.learn_config()?;
-    if crate::signals::received().is_some() {
+    if motorskill_io::signals::received().is_some() {
         progress.add(config.budget as u64);
         return Ok(Outcome {
             records: Vec::new(),
@@ -208,7 +208,7 @@ pub(super) fn run_one(
             blown_up = true;
             return ControlFlow::Break(());
         }
-        if crate::signals::received().is_some() {
+        if motorskill_io::signals::received().is_some() {
             stopped = true;
             return ControlFlow::Break(());
         }

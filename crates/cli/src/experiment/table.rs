@@ -5,10 +5,10 @@
 use std::fmt::Write as _;
 
 use super::runs::{Choice, Config, Outcome};
-use crate::constants::THRESHOLDS;
 use crate::settings::StepKind;
-use crate::util::quantile;
 use motorskill_estimators::learn::MethodKind;
+use motorskill_sim::results::THRESHOLDS;
+use motorskill_sim::results::quantile;
 
 /// Rollouts at which the gap first reaches `threshold` (+∞ if never).
 pub(super) fn rollouts_to(o: &Outcome, threshold: f64) -> f64 {

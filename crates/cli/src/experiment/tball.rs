@@ -12,12 +12,12 @@ use motorskill_estimators::learn::{IterationInfo, LearnConfig, Method, Observer,
 use motorskill_sim::tball::DEFAULT_URDF;
 use motorskill_sim::tball_task::TballTask;
 
-use crate::log::foxglove::{SwingScene, write_swing_scene};
-use crate::log::{LogObserver, RunLog};
 use crate::observers::{InterruptObserver, ProgressObserver};
-use crate::output::write_atomic;
-use crate::plot::{Axes, Series, xy_plot};
-use crate::util::quantile;
+use motorskill_io::output::write_atomic;
+use motorskill_log::foxglove::{SwingScene, write_swing_scene};
+use motorskill_log::{LogObserver, RunLog};
+use motorskill_plot::{Axes, Series, xy_plot};
+use motorskill_sim::results::quantile;
 
 /// Keeps the θ with the longest noise-free distance seen.
 pub struct BestSwing {
@@ -114,7 +114,7 @@ pub fn run_seed(
     let mut best = BestSwing::new();
     let mut echo = |info: &IterationInfo<'_>| {
         if !quiet {
-            crate::stdio::err(&format!(
+            motorskill_io::stdio::err(&format!(
                 "seed {:3}  rollouts {:4}  distance {:6.2} m  return {:10.2}",
                 config.seed,
                 info.rollouts,
@@ -208,7 +208,7 @@ pub const SWING_GAP_S: f64 = 1.0;
 
 /// Writes the T-ball scene of a log: the URDF as an attachment, then on
 /// `/tf`, `/scene`, `/joint_states` and `/joint_states/desired`
-/// ([`crate::log::foxglove::swing`]) the imitated swing from 0 s of the
+/// ([`motorskill_log::foxglove::swing`]) the imitated swing from 0 s of the
 /// movement clock and the learned swing `learned_theta` (the final θ of the
 /// first seed, whose distance the summary reports as `final_distance`) from the
 /// next whole second at least [`SWING_GAP_S`] after the imitated ball

@@ -14,7 +14,7 @@ use super::runs::{
     Choice, CompareOptions, Config, Outcome, Progress, run_one, run_settings, task_of,
 };
 use crate::settings::{StepKind, step_kinds};
-use crate::util::quantile;
+use motorskill_sim::results::quantile;
 
 /// First tuning seed; evaluation seeds are 0, 1, …, so they never meet.
 pub const TUNING_SEED_BASE: u64 = 1000;

@@ -5,7 +5,7 @@
 //! The `official/*.json` files next to this module are the JSON schemas of
 //! the npm package `@foxglove/schemas` 2.1.0, copied verbatim (see
 //! `official/README.md` for the extraction command and the MIT licence).
-//! [`RunLog::add_channel_for`](crate::log::RunLog::add_channel_for) writes a
+//! [`RunLog::add_channel_for`](crate::RunLog::add_channel_for) writes a
 //! `foxglove.*` channel's schema as this exact text ([`official_schema`]),
 //! so a log carries the official schema byte for byte.
 //!
@@ -24,7 +24,7 @@ use serde_json::Value;
 
 use super::geometry::{FrameTransform, FrameTransforms};
 use super::scene::SceneUpdate;
-use crate::log::channels::LogMessage;
+use crate::channels::LogMessage;
 
 /// The version of the npm package `@foxglove/schemas` the vendored schemas
 /// were copied from.

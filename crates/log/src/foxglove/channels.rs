@@ -5,9 +5,9 @@
 use super::geometry::FrameTransforms;
 use super::joints::JointStates;
 use super::scene::SceneUpdate;
-use crate::log::channels::ChannelId;
-use crate::log::error::LogError;
-use crate::log::writer::RunLog;
+use crate::channels::ChannelId;
+use crate::error::LogError;
+use crate::writer::RunLog;
 
 /// Adds a `foxglove.FrameTransforms` channel on `topic` (e.g. `"/tf"`).
 pub fn add_frame_transforms_channel(log: &mut RunLog, topic: &str) -> Result<ChannelId, LogError> {

@@ -16,7 +16,7 @@
 //! a compare log): an `f64` field takes
 //! `#[serde(default = "nan", deserialize_with = "f64_or_nan",
 //! skip_serializing_if = "non_finite")]` (paths under
-//! `crate::log::records::`) and [`number_schema`] in the schema.
+//! `crate::records::`) and [`number_schema`] in the schema.
 
 use std::collections::BTreeMap;
 

@@ -37,7 +37,7 @@
 //! after it. `motorskill tball` logs the imitated swing
 //! from 0 s and the learned (best) swing from the next whole second at least
 //! 1 s after the imitated ball has landed (see
-//! [`crate::experiment::tball`]). One set of frame names and topics keeps
+//! the `tball` experiment). One set of frame names and topics keeps
 //! Foxglove's 3D panel (and a URDF layer fed from `/joint_states`) working
 //! for both swings; each swing's scene update deletes the previous one's
 //! entities.
@@ -58,9 +58,9 @@ use super::scene::{
     CubePrimitive, CylinderPrimitive, DeletionType, KeyValuePair, LinePrimitive, LineType,
     SceneEntity, SceneEntityDeletion, SceneUpdate, SpherePrimitive, TextPrimitive,
 };
-use crate::log::channels::seconds_to_ns;
-use crate::log::error::LogError;
-use crate::log::writer::RunLog;
+use crate::channels::seconds_to_ns;
+use crate::error::LogError;
+use crate::writer::RunLog;
 
 /// Topic of the transforms.
 pub const TF_TOPIC: &str = "/tf";

@@ -175,7 +175,7 @@ pub(super) fn linear_label(v: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::series::{Series, SeriesRef};
+    use crate::series::{Series, SeriesRef};
 
     #[test]
     fn bad_values_are_cleaned() {

@@ -229,7 +229,7 @@ fn metadata_describes_the_run_and_its_results() {
     assert_eq!(contents.version, "9.9.9");
     assert_eq!(contents.results["final_gap"], 0.5);
     let meta = &contents.metadata["config"];
-    assert_eq!(meta["revision"], crate::log::channels::PROGRAM_REVISION);
+    assert_eq!(meta["revision"], crate::channels::PROGRAM_REVISION);
     let args: Vec<String> = serde_json::from_str(&meta["command_line"]).unwrap();
     assert!(!args.is_empty());
     assert!(meta["start_time"].ends_with('Z') && meta["start_time"].len() == 20);

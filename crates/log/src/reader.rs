@@ -92,7 +92,7 @@ fn split_topic(topic: &str) -> Option<(String, &'static str)> {
 /// The bytes of `path`, at most `max` of them (any kind of file).
 fn read_bounded(path: &Path, max: u64) -> Result<Vec<u8>, String> {
     use std::io::Read;
-    let reason = |e: std::io::Error| crate::output::io_reason(&e);
+    let reason = |e: std::io::Error| motorskill_io::output::io_reason(&e);
     if path.is_dir() {
         return Err("it is a directory".into());
     }
@@ -114,7 +114,7 @@ fn read_bounded(path: &Path, max: u64) -> Result<Vec<u8>, String> {
     Ok(bytes)
 }
 
-/// Reads a run log (at most [`crate::limits::MAX_LOG_BYTES`]): the metadata record (configuration and version) and the
+/// Reads a run log (at most [`motorskill_io::limits::MAX_LOG_BYTES`]): the metadata record (configuration and version) and the
 /// records of every run, typed back. Messages are decoded only on the
 /// standard topics; channels of other schemas are counted but skipped.
 pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
@@ -123,7 +123,7 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
         path: path.to_path_buf(),
         reason,
     };
-    let bytes = read_bounded(path, crate::limits::MAX_LOG_BYTES).map_err(read_err)?;
+    let bytes = read_bounded(path, motorskill_io::limits::MAX_LOG_BYTES).map_err(read_err)?;
 
     let mut metadata: BTreeMap<String, BTreeMap<String, String>> = BTreeMap::new();
     let reader = mcap::read::LinearReader::new(&bytes).map_err(|e| read_err(e.to_string()))?;
@@ -242,9 +242,9 @@ impl<'a> BoundedMessages<'a> {
 
 /// The longest record or decompressed chunk a log of `file_len` bytes may
 /// hold: 64 times the file (zstd rarely packs our JSON tighter than 10×),
-/// at least 64 MiB, at most [`crate::limits::MAX_LOG_BYTES`].
+/// at least 64 MiB, at most [`motorskill_io::limits::MAX_LOG_BYTES`].
 fn record_length_limit(file_len: usize) -> usize {
-    let max = usize::try_from(crate::limits::MAX_LOG_BYTES).unwrap_or(usize::MAX);
+    let max = usize::try_from(motorskill_io::limits::MAX_LOG_BYTES).unwrap_or(usize::MAX);
     file_len.saturating_mul(64).clamp(64 << 20, max)
 }
 

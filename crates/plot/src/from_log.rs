@@ -25,9 +25,9 @@ use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 
 use super::figures::{learning_curves, movement_plot, xy_plot};
 use super::series::{Axes, MovementSeries, Panel, Series};
-use crate::constants::DIVERGED_GAP;
-use crate::log::{IterationRecord, LogContents, RunContents, TrajectoryRecord, read_log};
-use crate::util::quantile;
+use motorskill_log::{IterationRecord, LogContents, RunContents, TrajectoryRecord, read_log};
+use motorskill_sim::results::DIVERGED_GAP;
+use motorskill_sim::results::quantile;
 
 /// Reads the log `file` and writes its figures into `out` (created if
 /// missing); returns their paths (see the [module documentation](self)).

@@ -77,7 +77,7 @@
 //! # Example
 //!
 //! ```
-//! use motorskill_cli::log::{IterationRecord, RunLog, TrajectoryRecord, read_log};
+//! use motorskill_log::{IterationRecord, RunLog, TrajectoryRecord, read_log};
 //! let dir = tempfile::tempdir()?;
 //! let path = dir.path().join("run.mcap");
 //! let mut log = RunLog::create(&path, &serde_json::json!({ "command": "example" }), "0.1.0")?;
@@ -104,6 +104,8 @@
 //! * [`observer`]: [`LogObserver`], which logs every update of a learning
 //!   loop;
 //! * [`foxglove`]: Foxglove schemas and the 3-D scene of the T-ball swing.
+
+#![warn(missing_docs)]
 
 pub mod channels;
 pub mod error;

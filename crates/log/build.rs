@@ -1,4 +1,4 @@
-//! Build script of the `motorskill` crate: records the git revision of the
+//! Build script of the `motorskill-log` crate: records the git revision of the
 //! source tree as `MOTORSKILL_REVISION` (written into the run logs'
 //! metadata).
 //!

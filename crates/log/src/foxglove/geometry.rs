@@ -31,7 +31,7 @@ impl Timestamp {
     /// From seconds of the simulated clock (negative and NaN → 0; saturates at
     /// `u32::MAX` seconds).
     pub fn from_secs_f64(seconds: f64) -> Self {
-        Self::from_nanos(crate::log::channels::seconds_to_ns(seconds))
+        Self::from_nanos(crate::channels::seconds_to_ns(seconds))
     }
 
     /// From nanoseconds.

@@ -4,8 +4,8 @@
 use serde_json::{Value, json};
 
 use super::*;
-use crate::log::LogMessage;
-use crate::log::RunLog;
+use crate::LogMessage;
+use crate::RunLog;
 
 fn approx(a: f64, b: f64) -> bool {
     (a - b).abs() < 1e-12

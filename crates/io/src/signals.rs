@@ -145,7 +145,7 @@ pub fn received() -> Option<Signal> {
     Signal::from_number(RECEIVED.load(Ordering::SeqCst))
 }
 
-/// A flag set by the first signal (for [`crate::observers::InterruptObserver`]).
+/// A flag set by the first signal (for the command line's interrupt observer).
 pub fn interrupt_flag() -> Arc<AtomicBool> {
     Arc::clone(flag())
 }

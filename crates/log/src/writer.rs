@@ -11,7 +11,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use serde::Serialize;
 use serde_json::Value;
 
-use crate::output::OutputFile;
+use motorskill_io::output::OutputFile;
 
 use super::channels::{
     ChannelId, ITERATION_TOPIC, JOINT_STATES_TOPIC, LogMessage, MESSAGE_ENCODING,
@@ -34,7 +34,7 @@ type McapWriter = mcap::Writer<BufWriter<OutputFile>>;
 /// complete run), [`RunLog::finish_partial`] (an interrupted or failed run
 /// that keeps what it did) or, best effort and as a partial log, when
 /// dropped. A partial log never replaces an existing file: it goes beside
-/// it ([`crate::output::partial_path`], `NAME.partial.mcap`).
+/// it ([`motorskill_io::output::partial_path`], `NAME.partial.mcap`).
 pub struct RunLog {
     /// `None` once finished (or after a failed finish).
     writer: Option<McapWriter>,
@@ -102,7 +102,7 @@ impl RunLog {
             reason,
         };
         let out = OutputFile::create(&path).map_err(|e| {
-            let line = crate::error_line(&e);
+            let line = motorskill_io::error_line(&e);
             // The output's messages name the path; the error names it too.
             let shown = path.display().to_string();
             let reason = line
@@ -445,7 +445,7 @@ impl RunLog {
     /// Finishes the log of a complete run: writes the MCAP summary and
     /// footer, syncs the file and renames it to its final path (replacing an
     /// existing file, whose mode it keeps). If a signal was received
-    /// ([`crate::signals::received`]) the run is not complete and the log is
+    /// ([`motorskill_io::signals::received`]) the run is not complete and the log is
     /// finished as by [`RunLog::finish_partial`]. Afterwards the log accepts
     /// no writes.
     pub fn finish(mut self) -> Result<(), LogError> {
@@ -455,13 +455,13 @@ impl RunLog {
     /// Like [`RunLog::finish`] but through `&mut self` (for a log held in a
     /// struct). A second call returns [`LogError::Finished`].
     pub fn finish_in_place(&mut self) -> Result<(), LogError> {
-        let partial = crate::signals::received().is_some();
+        let partial = motorskill_io::signals::received().is_some();
         self.finish_as(partial).map(|_| ())
     }
 
     /// Finishes the log of an interrupted or failed run that keeps what it
     /// did: as [`RunLog::finish`], but an existing file at the path is kept
-    /// and the log goes beside it ([`crate::output::partial_path`]). Returns
+    /// and the log goes beside it ([`motorskill_io::output::partial_path`]). Returns
     /// the path written.
     pub fn finish_partial(mut self) -> Result<PathBuf, LogError> {
         self.finish_as(true)
@@ -496,11 +496,11 @@ impl RunLog {
         }
         let mut buffered = writer.into_inner();
         if let Err(e) = buffered.flush() {
-            return Err(self.write_err(crate::output::io_reason(&e)));
+            return Err(self.write_err(motorskill_io::output::io_reason(&e)));
         }
         let out = match buffered.into_inner() {
             Ok(f) => f,
-            Err(e) => return Err(self.write_err(crate::output::io_reason(e.error()))),
+            Err(e) => return Err(self.write_err(motorskill_io::output::io_reason(e.error()))),
         };
         let done = if partial {
             out.commit_partial()
@@ -513,7 +513,7 @@ impl RunLog {
                 Ok(p)
             }
             Err(e) => {
-                let line = crate::error_line(&e);
+                let line = motorskill_io::error_line(&e);
                 let shown = format!("cannot write {}: ", self.path.display());
                 Err(self.write_err(line.strip_prefix(&shown).unwrap_or(&line)))
             }

@@ -20,8 +20,8 @@
 //! # Example
 //!
 //! ```
-//! use motorskill_cli::log::RunLog;
-//! use motorskill_cli::log::foxglove::{
+//! use motorskill_log::RunLog;
+//! use motorskill_log::foxglove::{
 //!     FrameTransforms, SceneUpdate, add_frame_transforms_channel, add_scene_update_channel,
 //!     write_frame_transforms, write_scene_update,
 //! };

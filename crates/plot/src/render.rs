@@ -14,7 +14,7 @@ use super::error::PlotError;
 use super::series::{Figure, PanelSpec};
 
 /// The bundled font (DejaVu Sans, Bitstream Vera licence).
-static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+static FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 /// Font family name under which the bundled font is registered.
 const FONT: &str = "sans-serif";
 

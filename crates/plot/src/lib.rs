@@ -43,6 +43,8 @@
 //! * [`render`]: drawing a figure with plotters and writing its files;
 //! * [`from_log`]: the figures of an MCAP run log (`motorskill plot`).
 
+#![warn(missing_docs)]
+
 pub mod axes;
 pub mod error;
 pub mod figures;

@@ -13,7 +13,7 @@ use serde_json::Value;
 
 use super::geometry::Timestamp;
 use super::schemas::official_schema_value;
-use crate::log::channels::LogMessage;
+use crate::channels::LogMessage;
 
 /// `Some(v)` in its shortest exact form (see the module doc).
 fn ser_shortest<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {

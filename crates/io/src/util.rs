@@ -1,25 +1,5 @@
-//! Small helpers of the library: quantiles of sorted values, the size of
-//! rayon's global thread pool, and long values cut in messages.
-
-/// Quantile `q` of sorted values by linear interpolation; +∞ entries are
-/// allowed (a quantile touching one is +∞). NaN for an empty slice.
-pub fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let pos = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
-    let lo = pos.floor() as usize;
-    let hi = pos.ceil() as usize;
-    let (a, b) = (sorted[lo], sorted[hi]);
-    let frac = pos - lo as f64;
-    if frac == 0.0 || a == b {
-        a
-    } else if !a.is_finite() || !b.is_finite() {
-        b
-    } else {
-        a + (b - a) * frac
-    }
-}
+//! Small helpers: the size of rayon's global thread pool, and long values cut
+//! in messages.
 
 /// Sizes rayon's global pool (`threads` = 0: all cores). Only the first call
 /// in a process takes effect; results never depend on it.
@@ -79,18 +59,5 @@ mod tests {
         assert!(cut.len() < 200);
         let many = "word ".repeat(10_000);
         assert!(cut_long(&many).chars().count() <= MAX_LINE_CHARS + 1);
-    }
-
-    #[test]
-    fn quantile_interpolates_and_handles_infinity() {
-        let v = [1.0, 2.0, 3.0, 4.0];
-        assert_eq!(quantile(&v, 0.5), 2.5);
-        assert_eq!(quantile(&v, 0.0), 1.0);
-        assert_eq!(quantile(&v, 1.0), 4.0);
-        let w = [1.0, 2.0, f64::INFINITY, f64::INFINITY];
-        assert_eq!(quantile(&w, 0.5), f64::INFINITY);
-        let x = [1.0, 2.0, 3.0, f64::INFINITY];
-        assert_eq!(quantile(&x, 0.5), 2.5);
-        assert!(quantile(&[], 0.5).is_nan());
     }
 }
