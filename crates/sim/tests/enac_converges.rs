@@ -1,11 +1,12 @@
-//! Issue #11's must-show for the paper's eNAC: with action-space
-//! exploration at its tuned defaults on DMP reach (compare's σ, step and M,
-//! `crates/sim/src/tuned.rs`) and the Fisher shrinkage option
-//! (`PolicyGradient::fisher_shrinkage`, λ = 0.3), the median over the
-//! evaluation seeds 0–9 of the rollouts to gap ≤ 1e-3 is at most 2 000
-//! within compare's budget of 10⁴ rollouts (BENCHMARKS.md §1.2); plain
-//! Table 5 does not get there, and the result does not depend on the
-//! thread count.
+//! The paper's eNAC with the Fisher shrinkage option
+//! (`PolicyGradient::fisher_shrinkage`, λ = 0.3) at its tuned defaults on
+//! DMP reach (compare's σ, step and M, `crates/sim/src/tuned.rs`), evaluation
+//! seeds 0–9, compare's budget of 10⁴ rollouts: the rollouts to gap ≤ 1e-3
+//! in both statistics BENCHMARKS.md §1.2 gives — the median of the per-seed
+//! first crossings (compare's table: 1 455, 6 of 10 seeds within 2 000, all
+//! 10 within 10⁴) and the first crossing of the median curve (Fig. 4's:
+//! 2 340) —, plain Table 5 far behind, and no dependence on the thread
+//! count.
 
 use std::ops::ControlFlow;
 
@@ -42,40 +43,100 @@ fn enac(shrinkage: Option<f64>) -> PolicyGradient<Enac> {
     }
 }
 
-/// Rollouts at which the gap first reaches 1e-3 (+∞ if never within 10⁴).
-fn rollouts_to_1e3(task: &BenchmarkTask, mut method: PolicyGradient<Enac>, seed: u64) -> f64 {
-    let mut to3 = f64::INFINITY;
+/// The gap after every update of one run (θ0's first), within compare's
+/// budget of 10⁴ rollouts, as (rollouts used, gap).
+fn gap_curve(task: &BenchmarkTask, mut method: PolicyGradient<Enac>, seed: u64) -> Vec<(u64, f64)> {
+    let mut curve = Vec::new();
     let mut observer = |info: &IterationInfo<'_>| {
-        if info.gap.unwrap() <= 1e-3 {
-            to3 = info.rollouts as f64;
-            return ControlFlow::Break(());
-        }
+        curve.push((info.rollouts, info.gap.unwrap()));
         ControlFlow::Continue(())
     };
     let config = LearnConfig::default().budget(10_000).seed(seed);
     learn(task, &mut method, &config, &mut [&mut observer]).unwrap();
-    to3
+    curve
 }
 
-/// Median over seeds 0..10 (mean of the middle two, as compare's table).
-fn median_to_1e3(task: &BenchmarkTask, shrinkage: Option<f64>) -> (f64, Vec<f64>) {
-    let mut v: Vec<f64> = (0..10)
-        .map(|s| rollouts_to_1e3(task, enac(shrinkage), s))
+/// Rollouts at which a curve first reaches 1e-3 (+∞ if it never does).
+fn first_crossing(curve: &[(u64, f64)]) -> f64 {
+    curve
+        .iter()
+        .find(|(_, gap)| *gap <= 1e-3)
+        .map_or(f64::INFINITY, |(r, _)| *r as f64)
+}
+
+/// Rollouts to gap 1e-3 over the evaluation seeds 0–9 in the statistic of
+/// compare's table (the median of the per-seed first crossings, unreached
+/// counted as +∞, mean of the middle two), the per-seed crossings, and the
+/// first crossing of the median curve (Fig. 4's: the median over seeds of
+/// the gap after each update).
+struct ToGap {
+    table: f64,
+    per_seed: Vec<f64>,
+    median_curve: f64,
+}
+
+fn to_1e3(task: &BenchmarkTask, shrinkage: Option<f64>) -> ToGap {
+    let curves: Vec<_> = (0..10)
+        .map(|s| gap_curve(task, enac(shrinkage), s))
         .collect();
-    let runs = v.clone();
-    v.sort_by(f64::total_cmp);
-    (0.5 * (v[4] + v[5]), runs)
+    let per_seed: Vec<f64> = curves.iter().map(|c| first_crossing(c)).collect();
+    let mut sorted = per_seed.clone();
+    sorted.sort_by(f64::total_cmp);
+    let table = 0.5 * (sorted[4] + sorted[5]);
+    // M is fixed, so update k has used the same rollouts in every seed.
+    let len = curves.iter().map(Vec::len).min().unwrap();
+    let median: Vec<(u64, f64)> = (0..len)
+        .map(|k| {
+            let mut g: Vec<f64> = curves.iter().map(|c| c[k].1).collect();
+            g.sort_by(f64::total_cmp);
+            (curves[0][k].0, 0.5 * (g[4] + g[5]))
+        })
+        .collect();
+    ToGap {
+        table,
+        per_seed,
+        median_curve: first_crossing(&median),
+    }
 }
 
 #[test]
 fn shrunk_enac_reaches_gap_1e3_on_dmp_reach_within_2000_rollouts() {
     let t = task();
-    let (shrunk, runs) = median_to_1e3(&t, Some(LAMBDA));
-    assert!(shrunk <= 2000.0, "median {shrunk}, per seed {runs:?}");
-    let (plain, runs) = median_to_1e3(&t, None);
+    let shrunk = to_1e3(&t, Some(LAMBDA));
+    let reached = |v: &[f64], max: f64| v.iter().filter(|r| **r <= max).count();
+    // BENCHMARKS.md §1.2 states these numbers; they are exact (seeded).
+    assert_eq!(shrunk.table, 1455.0, "per seed {:?}", shrunk.per_seed);
+    assert_eq!(
+        reached(&shrunk.per_seed, 2000.0),
+        6,
+        "{:?}",
+        shrunk.per_seed
+    );
+    assert_eq!(reached(&shrunk.per_seed, 1e4), 10, "{:?}", shrunk.per_seed);
+    assert_eq!(
+        shrunk.median_curve, 2340.0,
+        "the median curve crosses later"
+    );
+    eprintln!(
+        "shrunk eNAC: table {} | seeds reaching within 10^4: {} | median curve {} | per seed {:?}",
+        shrunk.table,
+        reached(&shrunk.per_seed, 1e4),
+        shrunk.median_curve,
+        shrunk.per_seed
+    );
+    let plain = to_1e3(&t, None);
     assert!(
-        plain > 2000.0,
-        "plain Table 5: median {plain}, per seed {runs:?}"
+        plain.table > 2000.0,
+        "plain Table 5: median {}, per seed {:?}",
+        plain.table,
+        plain.per_seed
+    );
+    eprintln!(
+        "plain eNAC: table {} | seeds reaching within 10^4: {} | median curve {} | per seed {:?}",
+        plain.table,
+        reached(&plain.per_seed, 1e4),
+        plain.median_curve,
+        plain.per_seed
     );
 }
 
