@@ -44,11 +44,22 @@ fn enac(shrinkage: Option<f64>) -> PolicyGradient<Enac> {
 }
 
 /// The gap after every update of one run (θ0's first), within compare's
-/// budget of 10⁴ rollouts, as (rollouts used, gap).
-fn gap_curve(task: &BenchmarkTask, mut method: PolicyGradient<Enac>, seed: u64) -> Vec<(u64, f64)> {
+/// budget of 10⁴ rollouts, as (rollouts used, gap); the run stops once it
+/// has reached 1e-3 and used at least `until` rollouts.
+fn gap_curve(
+    task: &BenchmarkTask,
+    mut method: PolicyGradient<Enac>,
+    seed: u64,
+    until: u64,
+) -> Vec<(u64, f64)> {
     let mut curve = Vec::new();
+    let mut crossed = false;
     let mut observer = |info: &IterationInfo<'_>| {
         curve.push((info.rollouts, info.gap.unwrap()));
+        crossed |= info.gap.unwrap() <= 1e-3;
+        if crossed && info.rollouts >= until {
+            return ControlFlow::Break(());
+        }
         ControlFlow::Continue(())
     };
     let config = LearnConfig::default().budget(10_000).seed(seed);
@@ -68,16 +79,17 @@ fn first_crossing(curve: &[(u64, f64)]) -> f64 {
 /// compare's table (the median of the per-seed first crossings, unreached
 /// counted as +∞, mean of the middle two), the per-seed crossings, and the
 /// first crossing of the median curve (Fig. 4's: the median over seeds of
-/// the gap after each update).
+/// the gap after each update) if it crosses within the first `until`
+/// rollouts (+∞ otherwise; the runs stop early to keep the test short).
 struct ToGap {
     table: f64,
     per_seed: Vec<f64>,
     median_curve: f64,
 }
 
-fn to_1e3(task: &BenchmarkTask, shrinkage: Option<f64>) -> ToGap {
+fn to_1e3(task: &BenchmarkTask, shrinkage: Option<f64>, until: u64) -> ToGap {
     let curves: Vec<_> = (0..10)
-        .map(|s| gap_curve(task, enac(shrinkage), s))
+        .map(|s| gap_curve(task, enac(shrinkage), s, until))
         .collect();
     let per_seed: Vec<f64> = curves.iter().map(|c| first_crossing(c)).collect();
     let mut sorted = per_seed.clone();
@@ -91,6 +103,7 @@ fn to_1e3(task: &BenchmarkTask, shrinkage: Option<f64>) -> ToGap {
             g.sort_by(f64::total_cmp);
             (curves[0][k].0, 0.5 * (g[4] + g[5]))
         })
+        .take_while(|(r, _)| *r <= until)
         .collect();
     ToGap {
         table,
@@ -102,7 +115,7 @@ fn to_1e3(task: &BenchmarkTask, shrinkage: Option<f64>) -> ToGap {
 #[test]
 fn shrunk_enac_reaches_gap_1e3_on_dmp_reach_within_2000_rollouts() {
     let t = task();
-    let shrunk = to_1e3(&t, Some(LAMBDA));
+    let shrunk = to_1e3(&t, Some(LAMBDA), 3000);
     let reached = |v: &[f64], max: f64| v.iter().filter(|r| **r <= max).count();
     // BENCHMARKS.md §1.2 states these numbers; they are exact (seeded).
     assert_eq!(shrunk.table, 1455.0, "per seed {:?}", shrunk.per_seed);
@@ -124,7 +137,7 @@ fn shrunk_enac_reaches_gap_1e3_on_dmp_reach_within_2000_rollouts() {
         shrunk.median_curve,
         shrunk.per_seed
     );
-    let plain = to_1e3(&t, None);
+    let plain = to_1e3(&t, None, 0);
     assert!(
         plain.table > 2000.0,
         "plain Table 5: median {}, per seed {:?}",
@@ -132,10 +145,9 @@ fn shrunk_enac_reaches_gap_1e3_on_dmp_reach_within_2000_rollouts() {
         plain.per_seed
     );
     eprintln!(
-        "plain eNAC: table {} | seeds reaching within 10^4: {} | median curve {} | per seed {:?}",
+        "plain eNAC: table {} | seeds reaching within 10^4: {} | per seed {:?}",
         plain.table,
         reached(&plain.per_seed, 1e4),
-        plain.median_curve,
         plain.per_seed
     );
 }
