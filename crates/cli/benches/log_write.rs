@@ -23,8 +23,8 @@ use std::collections::BTreeMap;
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use motorskill_cli::settings::LearnSettings;
 use motorskill_estimators::learn::{Observer, Task, learn};
+use motorskill_experiments::settings::LearnSettings;
 use motorskill_log::{IterationRecord, LogObserver, RunLog, TrajectoryRecord};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};

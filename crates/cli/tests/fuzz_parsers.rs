@@ -9,10 +9,10 @@
 
 use std::io::Write as _;
 
-use motorskill_cli::settings::LearnSettings;
 use motorskill_cli::urdf_guard::nesting_depth;
 use motorskill_estimators::batch_file::{BatchFile, parse_batch_file};
 use motorskill_estimators::{EstimatorKind, GradientEstimator, Regularization};
+use motorskill_experiments::settings::LearnSettings;
 use motorskill_log::{IterationRecord, RunLog, TrajectoryRecord, read_log};
 use proptest::prelude::*;
 

@@ -9,8 +9,8 @@ use clap::Args;
 use motorskill_sim::accuracy::accuracy_until;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 
-use crate::observers::interrupt_flag;
-use crate::settings::{parse_policy, parse_task};
+use motorskill_experiments::observers::interrupt_flag;
+use motorskill_experiments::settings::{parse_policy, parse_task};
 use motorskill_io::limits::{
     MAX_BATCH, MAX_LIST, MAX_SEEDS, MAX_SIGMA, MIN_POSITIVE, check_batch_memory, check_count,
     check_range, check_threads, effective_threads,

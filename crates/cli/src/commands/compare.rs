@@ -1,10 +1,10 @@
 //! `motorskill compare`: the comparison of Section 5.1 (Figs. 2–4); the
 //! experiment itself, its tuning and outputs are described in
-//! [`crate::experiment::compare`].
+//! [`motorskill_experiments::compare`].
 
 use anyhow::Result;
 
-use crate::experiment::compare::{self, CompareOptions};
+use motorskill_experiments::compare::{self, CompareOptions};
 use motorskill_io::signals::Interrupted;
 
 /// Arguments of `motorskill compare`: the experiment's options, declared

@@ -10,8 +10,10 @@ use motorskill_estimators::learn::{LearnResult, Observer, Problem, Task, learn};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 
-use crate::observers::{DivergenceObserver, InterruptObserver, ProgressObserver, interrupt_flag};
-use crate::settings::LearnSettings;
+use motorskill_experiments::observers::{
+    DivergenceObserver, InterruptObserver, ProgressObserver, interrupt_flag,
+};
+use motorskill_experiments::settings::LearnSettings;
 use motorskill_io::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_budget, check_count,
     check_range, check_threads,

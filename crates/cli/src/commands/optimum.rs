@@ -10,7 +10,7 @@ use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 use motorskill_sim::conditioning::{ExactAscent, conditioning};
 use serde_json::{Value, json};
 
-use crate::settings::{parse_policy, parse_task};
+use motorskill_experiments::settings::{parse_policy, parse_task};
 use motorskill_io::stdio::out;
 use motorskill_sim::results::THRESHOLDS;
 

@@ -11,7 +11,7 @@ use motorskill_primitives::exploration::Exploration;
 use motorskill_primitives::rollout::Rollout;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 
-use crate::settings::{parse_policy, parse_task};
+use motorskill_experiments::settings::{parse_policy, parse_task};
 use motorskill_io::limits::{
     MAX_SIGMA, MAX_THETA, MAX_THETA_BYTES, MIN_POSITIVE, check_range, read_text_limited,
 };

@@ -2,7 +2,7 @@
 //! Imitation of a demonstrated swing, then any learning method (`--method`;
 //! by default PI^BB, the paper's eNAC with a block-diagonal Fisher matrix
 //! with `--method enac`) until the ball flies far.
-//! The experiment's pieces are in [`crate::experiment::tball`].
+//! The experiment's pieces are in [`motorskill_experiments::tball`].
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -16,13 +16,13 @@ use motorskill_primitives::rollout::NoiseSharing;
 use motorskill_sim::tball::{ARM7_URDF, ArmDynamicsKind, TballConfig, TballSim};
 use motorskill_sim::tball_task::{JointScales, TballNoise, TballTask};
 
-use crate::experiment::tball::{
+use motorskill_experiments::observers::interrupt_flag;
+use motorskill_experiments::settings::{StepKind, parse_method};
+use motorskill_experiments::tball::{
     SeedReport, run_seed, seed_curves, write_curves, write_swing_scenes,
 };
-use crate::experiment::tball_method::StepShrink;
-use crate::experiment::tball_methods::{MethodOptions, build, dof_weight_scales, resolve};
-use crate::observers::interrupt_flag;
-use crate::settings::{StepKind, parse_method};
+use motorskill_experiments::tball_method::StepShrink;
+use motorskill_experiments::tball_methods::{MethodOptions, build, dof_weight_scales, resolve};
 use motorskill_io::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_count, check_range,
     check_threads,
@@ -41,7 +41,7 @@ pub struct TballArgs {
     /// Learning method: the paper's fd, reinforce, gpomdp, enac, enac-tv or
     /// the parameter-space cmaes, pibb, power, pgpe, more (these explore the DMP
     /// weights in per-DOF scaled coordinates; see
-    /// `experiment::tball_methods`) [default: pibb, which beats the paper's
+    /// `motorskill_experiments::tball_methods`) [default: pibb, which beats the paper's
     /// enac here: BENCHMARKS.md §2].
     #[arg(long, value_parser = parse_method, value_name = "METHOD")]
     pub method: Option<MethodKind>,
@@ -292,7 +292,7 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     // eNAC with a block-diagonal Fisher matrix, one block per DOF, each fitted
     // to its own return (Section 5.2); the per-DOF returns travel in the batch.
     // The parameter-space methods explore the weights in per-DOF scaled
-    // coordinates (experiment::tball_methods).
+    // coordinates (motorskill_experiments::tball_methods).
     let blocks = task.blocks().unwrap_or_else(|| vec![task.num_params()]);
     let scales = dof_weight_scales(&task);
     let make_method = || build(&resolved, &blocks, &scales, task.num_params());

@@ -1,5 +1,5 @@
 //! The grid search of `motorskill compare` (see "Tuning" in
-//! [`compare`](super::compare)): per configuration, each exploration σ and
+//! [`compare`](crate::compare)): per configuration, each exploration σ and
 //! step rule, decades of the step size, extensions beyond an edge, then the
 //! two half-decade neighbours of the best decade, scored on the tuning seeds.
 
@@ -10,7 +10,7 @@ use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{PolicyKind, TaskKind};
 use rayon::prelude::*;
 
-use super::runs::{
+use crate::runs::{
     Choice, CompareOptions, Config, Outcome, Progress, run_one, run_settings, task_of,
 };
 use crate::settings::{StepKind, step_kinds};

@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use super::runs::{Choice, Config, Outcome};
+use crate::runs::{Choice, Config, Outcome};
 use crate::settings::StepKind;
 use motorskill_estimators::learn::MethodKind;
 use motorskill_sim::results::THRESHOLDS;

@@ -34,8 +34,8 @@ use motorskill_primitives::policy::LinearPolicy;
 use motorskill_sim::tball_task::TballTask;
 use rand_chacha::ChaCha8Rng;
 
-use crate::experiment::tball_method::{Growth, StepShrink, TballEnac};
 use crate::settings::StepKind;
+use crate::tball_method::{Growth, StepShrink, TballEnac};
 
 /// The default method of `motorskill tball`: PI^BB (σ0 = 2 rad/s² in the
 /// per-DOF scaled coordinates, population 10, its other defaults).

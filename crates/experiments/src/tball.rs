@@ -138,7 +138,7 @@ pub fn run_seed(
         if let Some(o) = log_obs.as_mut() {
             observers.push(o);
         }
-        let guarded = crate::experiment::tball_methods::MissOnDivergence(task);
+        let guarded = crate::tball_methods::MissOnDivergence(task);
         let r = learn(&guarded, method, config, &mut observers);
         (r, log_obs.and_then(|o| o.error))
     };
@@ -148,7 +148,7 @@ pub fn run_seed(
     }
     let result = result?;
     // A final swing whose physics diverges is a miss, as during learning
-    // ([`MissOnDivergence`](crate::experiment::tball_methods::MissOnDivergence)).
+    // ([`MissOnDivergence`](crate::tball_methods::MissOnDivergence)).
     let (distance, hit, rms, max, speed, diverged) = match task.swing(&result.theta, false) {
         Ok(s) => (
             s.episode.distance,
@@ -158,7 +158,7 @@ pub fn run_seed(
             s.episode.speed_ratio,
             false,
         ),
-        Err(e) if crate::experiment::tball_methods::is_divergence(&e) => {
+        Err(e) if crate::tball_methods::is_divergence(&e) => {
             (0.0, false, f64::NAN, f64::NAN, f64::NAN, true)
         }
         Err(e) => return Err(e.into()),

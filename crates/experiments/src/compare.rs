@@ -15,7 +15,7 @@
 //! method), on tuning seeds 1000, 1001, … that are disjoint from the
 //! evaluation seeds, over
 //!
-//! * the exploration σ ∈ [`SIGMA_GRID`](super::tuning::SIGMA_GRID) (unless `--sigma` fixes it; `fd` does
+//! * the exploration σ ∈ [`SIGMA_GRID`](crate::tuning::SIGMA_GRID) (unless `--sigma` fixes it; `fd` does
 //!   not explore and keeps the first);
 //! * the step rule: a fixed learning rate α for every method that has one
 //!   (Eq. 11, Table 1; for eNAC θ ← θ + αw, Table 5; pgpe), and for the
@@ -32,7 +32,7 @@
 //! * last, the rollouts per update M of every method that takes it besides
 //!   σ0: the winner is tried again with M ∈ {30, 60} (the paper's five) or
 //!   M ∈ {8, 16} (pgpe, default 4), see
-//!   [`batch_grid`](super::tuning::batch_grid); a larger M wins only with a
+//!   [`batch_grid`](crate::tuning::batch_grid); a larger M wins only with a
 //!   strictly better score (unless `--batch` fixes M).
 //!
 //! The score of a point is the median over the tuning seeds of log₁₀ of the
@@ -70,9 +70,9 @@
 //! are gathered in a fixed order, so all outputs are the same for any
 //! `--threads`.
 //!
-//! A single run is in [`runs`](super::runs), the grid search in
-//! [`tuning`](super::tuning), the results table and `tuning.rs` in
-//! [`table`](super::table).
+//! A single run is in [`runs`](crate::runs), the grid search in
+//! [`tuning`](crate::tuning), the results table and `tuning.rs` in
+//! [`table`](crate::table).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -86,11 +86,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::{Value, json};
 
-pub use super::runs::{Choice, CompareOptions, Config};
-use super::runs::{Outcome, Progress, run_one, run_settings, task_of};
-use super::table::{Row, results_csv, results_md, row_of, tuning_rs};
-use super::tuning::{TUNING_SEED_BASE, Tuned, arms_of, first_points, tune};
+pub use crate::runs::{Choice, CompareOptions, Config};
+use crate::runs::{Outcome, Progress, run_one, run_settings, task_of};
 use crate::settings::{DEFAULT_ROLLOUTS, LearnSettings, tuned};
+use crate::table::{Row, results_csv, results_md, row_of, tuning_rs};
+use crate::tuning::{TUNING_SEED_BASE, Tuned, arms_of, first_points, tune};
 use motorskill_io::limits::{
     MAX_BATCH, MAX_ROLLOUTS, MAX_SEEDS, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory,
     check_count, check_range, check_threads, effective_threads,
