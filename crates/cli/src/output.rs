@@ -40,15 +40,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use anyhow::{Context, Result, bail};
 
 use crate::signals::{CleanupToken, forget_cleanup, register_cleanup, registry};
-
-/// The reason of an I/O error without any path in it (e.g. "No space left
-/// on device (os error 28)"), so messages never show temporary names.
-pub fn io_reason(e: &std::io::Error) -> String {
-    match e.raw_os_error() {
-        Some(code) => std::io::Error::from_raw_os_error(code).to_string(),
-        None => std::io::Error::from(e.kind()).to_string(),
-    }
-}
+pub use crate::stdio::io_reason;
 
 /// What an output path refers to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -18,6 +18,15 @@ pub enum StdoutError {
     Failed(String),
 }
 
+/// The reason of an I/O error without any path in it (e.g. "No space left
+/// on device (os error 28)"), so messages never show temporary names.
+pub fn io_reason(e: &std::io::Error) -> String {
+    match e.raw_os_error() {
+        Some(code) => std::io::Error::from_raw_os_error(code).to_string(),
+        None => std::io::Error::from(e.kind()).to_string(),
+    }
+}
+
 /// The exit code of a closed standard output, 128 + SIGPIPE, as a shell
 /// reports a pipeline member killed by SIGPIPE.
 pub const CLOSED_STDOUT_EXIT: u8 = 141;
@@ -32,7 +41,7 @@ pub fn out(text: &str) -> Result<(), StdoutError> {
         if e.kind() == std::io::ErrorKind::BrokenPipe {
             StdoutError::Closed
         } else {
-            StdoutError::Failed(crate::output::io_reason(&e))
+            StdoutError::Failed(io_reason(&e))
         }
     })
 }

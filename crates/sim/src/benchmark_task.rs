@@ -51,7 +51,8 @@ impl Task for BenchmarkTask {
     ) -> Result<Sample, LoopTaskError> {
         let mut out = motorskill_primitives::rollout::Rollout::default();
         self.bench
-            .rollout(theta, Some((exploration, rng)), &mut out)?;
+            .rollout(theta, Some((exploration, rng)), &mut out)
+            .map_err(LoopTaskError::failed)?;
         Ok(Sample {
             sim_steps: out.len() as u64,
             scores: out.scores,
@@ -61,7 +62,9 @@ impl Task for BenchmarkTask {
     }
     fn evaluate(&self, theta: &[f64]) -> Result<(f64, u64), LoopTaskError> {
         Ok((
-            self.bench.noise_free_return(theta)?,
+            self.bench
+                .noise_free_return(theta)
+                .map_err(LoopTaskError::failed)?,
             self.bench.num_steps() as u64,
         ))
     }

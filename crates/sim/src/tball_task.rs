@@ -25,7 +25,7 @@ use motorskill_primitives::rollout::{MultiRollout, NoiseSharing, rollout_multi};
 use rand_chacha::ChaCha8Rng;
 
 use crate::benchmark::TaskError;
-use crate::tball::{Episode, EpisodeOptions, JointTrajectory, NUM_JOINTS, TballSim};
+use crate::tball::{Episode, EpisodeOptions, JointTrajectory, NUM_JOINTS, TballError, TballSim};
 use motorskill_estimators::learn::{Extras, Sample, Task, TaskError as LoopTaskError};
 
 /// Weight ĉ1 of the distance in Eq. 53.
@@ -35,9 +35,12 @@ pub const C2_ACCELERATION: f64 = 1.0;
 /// Basis functions per DOF.
 pub const BASIS_PER_DOF: usize = 10;
 
-fn sim_err(e: crate::tball::TballError) -> TaskError {
-    TaskError::Simulation {
-        message: e.to_string(),
+/// The loop's error of a simulation error: [`LoopTaskError::Diverged`] for a diverged
+/// simulation, [`LoopTaskError::Failed`] otherwise, the simulator's error kept in both.
+fn sim_err(e: TballError) -> LoopTaskError {
+    match e {
+        TballError::Diverged { .. } => LoopTaskError::diverged(e),
+        e => LoopTaskError::failed(e),
     }
 }
 
@@ -204,8 +207,9 @@ impl TballTask {
         r
     }
 
-    /// Runs the noise-free swing of θ (optionally recording poses).
-    pub fn swing(&self, theta: &[f64], record: bool) -> Result<SwingResult, TaskError> {
+    /// Runs the noise-free swing of θ (optionally recording poses). A simulation that
+    /// diverges is [`LoopTaskError::Diverged`].
+    pub fn swing(&self, theta: &[f64], record: bool) -> Result<SwingResult, LoopTaskError> {
         let mut out = MultiRollout::default();
         rollout_multi(
             self.dmps.dofs(),

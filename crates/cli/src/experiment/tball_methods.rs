@@ -450,15 +450,9 @@ pub fn build(
 /// rollouts (action-space methods) and every other error are passed on.
 pub struct MissOnDivergence<'a>(pub &'a TballTask);
 
-/// Whether a task error of the loop is a diverged simulation.
-fn diverged(e: &motorskill_estimators::learn::TaskError) -> bool {
-    e.downcast_ref::<motorskill_sim::benchmark::TaskError>()
-        .is_some_and(is_divergence)
-}
-
 /// Whether a T-ball task error is a diverged simulation.
-pub fn is_divergence(e: &motorskill_sim::benchmark::TaskError) -> bool {
-    matches!(e, motorskill_sim::benchmark::TaskError::Simulation { message } if message.contains("diverged"))
+pub fn is_divergence(e: &motorskill_estimators::learn::TaskError) -> bool {
+    matches!(e, motorskill_estimators::learn::TaskError::Diverged { .. })
 }
 
 impl motorskill_estimators::learn::Task for MissOnDivergence<'_> {
@@ -494,7 +488,7 @@ impl motorskill_estimators::learn::Task for MissOnDivergence<'_> {
         motorskill_estimators::learn::TaskError,
     > {
         match self.0.evaluate_with_extras(theta) {
-            Err(e) if diverged(&e) => {
+            Err(e) if is_divergence(&e) => {
                 let mut out = motorskill_primitives::rollout::MultiRollout::default();
                 motorskill_primitives::rollout::rollout_multi(
                     self.0.dmps().dofs(),

@@ -1,12 +1,80 @@
 //! What the loop asks of a task: exploratory rollouts and noise-free
 //! evaluations (the "problem" of argmin's problem / solver / executor split).
 
+use motorskill_primitives::PrimitiveError;
 use motorskill_primitives::exploration::Exploration;
 use rand_chacha::ChaCha8Rng;
 
-/// Any error a task reports (a simulation failure, a bad θ, …). The loop
-/// passes it on as [`LearnError::Task`](super::LearnError::Task).
-pub type TaskError = Box<dyn std::error::Error + Send + Sync + 'static>;
+/// The boxed error a [`TaskError`] carries.
+type BoxedError = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// Any error a task reports. The loop passes it on as
+/// [`LearnError::Task`](super::LearnError::Task); a caller can tell a diverged
+/// simulation (a property of the θ tried, which an experiment may score as a
+/// failure) from every other error by the variant. Both show and chain the
+/// task's own error. Strings, boxed errors and [`PrimitiveError`] convert
+/// into [`TaskError::Failed`] with `?` and `.into()`.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TaskError {
+    /// The task's simulation produced a non-finite state.
+    #[error(transparent)]
+    Diverged {
+        /// The simulator's error.
+        source: BoxedError,
+    },
+    /// Any other failure (a bad θ, a bad σ, …).
+    #[error(transparent)]
+    Failed {
+        /// The task's error.
+        source: BoxedError,
+    },
+}
+
+impl TaskError {
+    /// A diverged simulation, `source` the simulator's error.
+    pub fn diverged(source: impl Into<BoxedError>) -> Self {
+        Self::Diverged {
+            source: source.into(),
+        }
+    }
+
+    /// Any other failure.
+    pub fn failed(source: impl Into<BoxedError>) -> Self {
+        Self::Failed {
+            source: source.into(),
+        }
+    }
+
+    /// Whether this is [`TaskError::Diverged`].
+    pub fn is_diverged(&self) -> bool {
+        matches!(self, Self::Diverged { .. })
+    }
+}
+
+impl From<BoxedError> for TaskError {
+    fn from(source: BoxedError) -> Self {
+        Self::Failed { source }
+    }
+}
+
+impl From<&str> for TaskError {
+    fn from(message: &str) -> Self {
+        Self::failed(message)
+    }
+}
+
+impl From<String> for TaskError {
+    fn from(message: String) -> Self {
+        Self::failed(message)
+    }
+}
+
+impl From<PrimitiveError> for TaskError {
+    fn from(e: PrimitiveError) -> Self {
+        Self::failed(e)
+    }
+}
 
 /// Named extra measurements of a noise-free evaluation (e.g. `("distance", 5.2)`).
 pub type Extras = Vec<(&'static str, f64)>;
@@ -63,5 +131,21 @@ pub trait Task: Sync {
     /// carries (block-diagonal Fisher, Section 5.2); `None` for one block.
     fn blocks(&self) -> Option<Vec<usize>> {
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn task_errors_show_and_chain_their_source() {
+        let e = TaskError::diverged(std::io::Error::other("the simulation diverged at step 3"));
+        assert!(e.is_diverged());
+        assert_eq!(e.to_string(), "the simulation diverged at step 3");
+        let e: TaskError = "bad θ".into();
+        assert!(!e.is_diverged());
+        assert_eq!(e.to_string(), "bad θ");
+        assert!(matches!(e, TaskError::Failed { .. }));
     }
 }

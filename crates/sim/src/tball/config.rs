@@ -198,6 +198,14 @@ impl TballConfig {
 
     /// Checks every field; returns the first problem found.
     pub fn validate(&self) -> Result<(), TballError> {
+        self.validate_time_steps()?;
+        self.validate_gains()?;
+        self.validate_scene()?;
+        self.validate_episode()
+    }
+
+    /// The physics and policy steps.
+    fn validate_time_steps(&self) -> Result<(), TballError> {
         // A relative slack so that 1.0 / 240.0 and 1e-4 written in other ways pass.
         let slack = 1.0 + 1e-9;
         if !(self.physics_dt.is_finite()
@@ -229,6 +237,11 @@ impl TballConfig {
                 physics_dt: self.physics_dt,
             });
         }
+        Ok(())
+    }
+
+    /// The controller's gains.
+    fn validate_gains(&self) -> Result<(), TballError> {
         for (&w, &z) in self.gains.omega.iter().zip(&self.gains.zeta) {
             check(
                 "gains.omega",
@@ -244,7 +257,11 @@ impl TballConfig {
             ff,
             (0.0..=2.0).contains(&ff),
             "must be in [0, 2]",
-        )?;
+        )
+    }
+
+    /// The ball, the bat's contact parameters and the tee.
+    fn validate_scene(&self) -> Result<(), TballError> {
         let b = &self.ball;
         check(
             "ball.radius",
@@ -296,7 +313,11 @@ impl TballConfig {
             self.tee_position[2],
             self.tee_position[2] - b.radius > self.ground_z,
             "the ball must rest above the ground",
-        )?;
+        )
+    }
+
+    /// The episode, the arm and the solver.
+    fn validate_episode(&self) -> Result<(), TballError> {
         check(
             "episode_duration",
             self.episode_duration,

@@ -17,7 +17,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::kinematics::ArmModel;
-use super::{JointTrajectory, NUM_JOINTS, TballConfig, TballError, TballSim};
+use super::{JointTrajectory, NUM_JOINTS, TballConfig, TballError};
 
 /// Parameters and key poses of the demonstration swing. Edit a copy and call
 /// [`SwingDesign::trajectory`] to make perturbed swings.
@@ -41,7 +41,7 @@ pub struct SwingDesign {
     pub t_hold: f64,
 }
 
-/// Knobs of the demonstration design (defaults used by [`demonstration_swing`]).
+/// Knobs of the demonstration design (defaults used by [`crate::tball::demonstration_swing`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DemoParams {
     /// Height of the bat axis below the ball centre at the contact pose (m). Default 0.045:
@@ -77,12 +77,6 @@ impl Default for DemoParams {
             t_hold: 0.1,
         }
     }
-}
-
-/// The demonstration swing of `sim` at its policy step (see the module docs for how it is
-/// made). Starts and ends at rest; the contact happens at `t_rest + t_down` = 0.7 s.
-pub fn demonstration_swing(sim: &TballSim) -> JointTrajectory {
-    sim.demo_design().trajectory(sim.config().policy_dt)
 }
 
 /// Quintic Hermite segment on [0, T] from (p, v, a) `from` to `to`: value, velocity and

@@ -22,93 +22,54 @@
 //! linearises the Coriolis term implicitly; the difference is second order in `h`.
 //! `tests/mujoco_crosscheck.py` checks the result against MuJoCo.
 
-use nalgebra::{Cholesky, Isometry3, Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{Cholesky, SVector, Vector3};
 
 use super::NUM_JOINTS;
-use super::kinematics::ArmModel;
+use super::kinematics::{ArmModel, ChainKinematics, LinkFrame};
 
 type Vec7 = SVector<f64, NUM_JOINTS>;
-type Mat7 = SMatrix<f64, NUM_JOINTS, NUM_JOINTS>;
 
-/// World-frame quantities of one chain link for a configuration.
-#[derive(Clone, Copy)]
-struct LinkFrame {
-    /// Origin of the joint frame (after the joint's rotation; the joint's axis passes here).
-    origin: Vector3<f64>,
-    /// World joint axis, zero for a fixed joint.
-    axis: Vector3<f64>,
-    /// Mass, world centre of mass, world inertia about the centre of mass.
-    mass: f64,
-    com: Vector3<f64>,
-    inertia: Matrix3<f64>,
-}
-
-/// Dynamics of the arm's chain: mass matrix, bias torques and the time step.
+/// Dynamics of the arm's chain: bias torques and the time step (the mass matrix is
+/// [`ChainKinematics`]'s).
 #[derive(Clone, Debug)]
 pub(crate) struct ArmDynamics {
     model: ArmModel,
     damping: f64,
+    dt: f64,
+    substeps: usize,
+}
+
+/// What one physics step of [`ArmDynamics::step`] works in: the chain's kinematics at the
+/// current state and the per-link wrenches of the Newton–Euler pass. Kept by the caller
+/// between steps, so that stepping allocates nothing.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct StepScratch {
+    /// The frames and mass matrix at the current joint angles.
+    pub kin: ChainKinematics,
+    wrenches: Vec<(Vector3<f64>, Vector3<f64>)>,
 }
 
 impl ArmDynamics {
-    /// The dynamics of `model` with viscous damping `damping` (N m s / rad) on every joint.
-    pub fn new(model: ArmModel, damping: f64) -> Self {
-        Self { model, damping }
-    }
-
-    fn frames(&self, q: &[f64; NUM_JOINTS], out: &mut Vec<LinkFrame>) {
-        out.clear();
-        let mut pose = Isometry3::identity();
-        for j in &self.model.chain {
-            pose *= j.origin;
-            let mut axis = Vector3::zeros();
-            if let Some((a, i)) = j.revolute {
-                pose *= nalgebra::UnitQuaternion::from_axis_angle(&a, q[i]);
-                axis = pose.rotation * a.into_inner();
-            }
-            let (m, com, inertia) = &j.child_inertial;
-            let r = pose.rotation.to_rotation_matrix();
-            out.push(LinkFrame {
-                origin: pose.translation.vector,
-                axis,
-                mass: *m,
-                com: (pose * nalgebra::Point3::from(*com)).coords,
-                inertia: r * inertia * r.transpose(),
-            });
+    /// The dynamics of `model` with viscous damping `damping` (N m s / rad) on every joint,
+    /// stepped by physics steps of `dt` (s) in `substeps` substeps.
+    pub fn new(model: ArmModel, damping: f64, dt: f64, substeps: usize) -> Self {
+        Self {
+            model,
+            damping,
+            dt,
+            substeps: substeps.max(1),
         }
-    }
-
-    /// The joint index of chain link `k`, if its joint is revolute.
-    fn joint(&self, k: usize) -> Option<usize> {
-        self.model.chain[k].revolute.map(|(_, i)| i)
-    }
-
-    /// Joint-space inertia matrix (composite rigid bodies; the same sum as
-    /// [`ArmModel::mass_matrix`]).
-    fn mass_matrix(&self, frames: &[LinkFrame]) -> Mat7 {
-        let mut m = Mat7::zeros();
-        for (ki, fi) in frames.iter().enumerate() {
-            let Some(i) = self.joint(ki) else { continue };
-            for (kj, fj) in frames.iter().enumerate().skip(ki) {
-                let Some(j) = self.joint(kj) else { continue };
-                let mut v = 0.0;
-                for b in &frames[kj..] {
-                    v += b.mass
-                        * fi.axis
-                            .cross(&(b.com - fi.origin))
-                            .dot(&fj.axis.cross(&(b.com - fj.origin)))
-                        + fi.axis.dot(&(b.inertia * fj.axis));
-                }
-                m[(i, j)] = v;
-                m[(j, i)] = v;
-            }
-        }
-        m
     }
 
     /// Bias torques `c(q, qd) + g(q)` by the recursive Newton–Euler algorithm (world frame,
     /// zero joint acceleration, the fixed root accelerating at `-gravity` to include it).
-    fn bias(&self, frames: &[LinkFrame], qd: &[f64; NUM_JOINTS], gravity: Vector3<f64>) -> Vec7 {
+    fn bias(
+        &self,
+        frames: &[LinkFrame],
+        qd: &[f64; NUM_JOINTS],
+        gravity: Vector3<f64>,
+        store: &mut Vec<(Vector3<f64>, Vector3<f64>)>,
+    ) -> Vec7 {
         let n = frames.len();
         // Per link: angular velocity and acceleration, linear acceleration of the frame
         // origin; then the force and the moment about the origin transmitted by the joint.
@@ -116,29 +77,24 @@ impl ArmDynamics {
         let mut dw = Vector3::zeros();
         let mut acc = -gravity;
         let mut prev_origin = Vector3::zeros();
-        let mut forces = [(Vector3::zeros(), Vector3::zeros()); 16];
-        let mut big = Vec::new();
-        let store: &mut [(Vector3<f64>, Vector3<f64>)] = if n <= forces.len() {
-            &mut forces[..n]
-        } else {
-            big.resize(n, (Vector3::zeros(), Vector3::zeros()));
-            &mut big
-        };
+        store.clear();
+        store.resize(n, (Vector3::zeros(), Vector3::zeros()));
         for (k, f) in frames.iter().enumerate() {
-            let r = f.origin - prev_origin;
+            let origin = f.pose.translation.vector;
+            let r = origin - prev_origin;
             acc += dw.cross(&r) + w.cross(&w.cross(&r));
-            let rate = match self.joint(k) {
+            let rate = match self.model.joint(k) {
                 Some(i) => f.axis * qd[i],
                 None => Vector3::zeros(),
             };
             dw += w.cross(&rate);
             w += rate;
-            let c = f.com - f.origin;
+            let c = f.com - origin;
             let acc_com = acc + dw.cross(&c) + w.cross(&w.cross(&c));
             let force = acc_com * f.mass;
             let moment = f.inertia * dw + w.cross(&(f.inertia * w)) + c.cross(&force);
             store[k] = (force, moment);
-            prev_origin = f.origin;
+            prev_origin = origin;
         }
         let mut tau = Vec7::zeros();
         let mut f_next = Vector3::zeros();
@@ -146,10 +102,10 @@ impl ArmDynamics {
         let mut next_origin = Vector3::zeros();
         for k in (0..n).rev() {
             let (force, moment) = store[k];
-            let o = frames[k].origin;
+            let o = frames[k].pose.translation.vector;
             let n_k = moment + n_next + (next_origin - o).cross(&f_next);
             let f_k = force + f_next;
-            if let Some(i) = self.joint(k) {
+            if let Some(i) = self.model.joint(k) {
                 tau[i] = frames[k].axis.dot(&n_k);
             }
             f_next = f_k;
@@ -159,25 +115,28 @@ impl ArmDynamics {
         tau
     }
 
-    /// One physics step of `dt` in `substeps` substeps (see the module documentation),
+    /// One physics step (see the module documentation),
     /// torques `tau` held; `gravity` is the acceleration of gravity felt by the links
-    /// (zero in episodes: ideal gravity compensation). Returns false if the mass matrix
-    /// stopped being positive definite (a diverged state).
+    /// (zero in episodes: ideal gravity compensation). `scratch.kin` must hold the
+    /// kinematics at `q` on entry (so the first substep reuses the mass matrix the
+    /// controller used); on return it holds those of the last substep's start. Returns
+    /// false if the mass matrix stopped being positive definite (a diverged state).
     pub fn step(
         &self,
         q: &mut [f64; NUM_JOINTS],
         qd: &mut [f64; NUM_JOINTS],
         tau: &[f64; NUM_JOINTS],
-        dt: f64,
-        substeps: usize,
         gravity: Vector3<f64>,
+        scratch: &mut StepScratch,
     ) -> bool {
-        let h = dt / substeps.max(1) as f64;
-        let mut frames = Vec::with_capacity(self.model.chain.len());
-        for _ in 0..substeps.max(1) {
-            self.frames(q, &mut frames);
-            let mut m = self.mass_matrix(&frames);
-            let bias = self.bias(&frames, qd, gravity);
+        let h = self.dt / self.substeps as f64;
+        for s in 0..self.substeps {
+            if s > 0 {
+                scratch.kin.update(&self.model, q);
+            }
+            let kin = &scratch.kin;
+            let bias = self.bias(&kin.frames, qd, gravity, &mut scratch.wrenches);
+            let mut m = kin.mass;
             let v = Vec7::from_column_slice(qd);
             let rhs = m * v + (Vec7::from_column_slice(tau) - bias) * h;
             for j in 0..NUM_JOINTS {
@@ -200,24 +159,53 @@ impl ArmDynamics {
 mod tests {
     use super::*;
     use crate::tball::ARM7_URDF;
+    use crate::tball::kinematics::Mat7;
     use rapier3d_urdf::urdf_rs;
 
-    fn dynamics() -> ArmDynamics {
+    fn dynamics_with(substeps: usize) -> ArmDynamics {
         let robot = urdf_rs::read_from_string(ARM7_URDF).unwrap();
-        ArmDynamics::new(ArmModel::from_robot(&robot).unwrap(), 0.0)
+        ArmDynamics::new(ArmModel::from_robot(&robot).unwrap(), 0.0, 0.0025, substeps)
+    }
+
+    fn dynamics() -> ArmDynamics {
+        dynamics_with(1)
+    }
+
+    fn frames(d: &ArmDynamics, q: &[f64; NUM_JOINTS]) -> Vec<LinkFrame> {
+        let mut frames = Vec::new();
+        d.model.frames(q, &mut frames);
+        frames
     }
 
     const Q: [f64; NUM_JOINTS] = [0.3, 0.6, 0.2, 0.9, 0.1, -0.3, 0.05];
     const QD: [f64; NUM_JOINTS] = [1.0, 0.5, -0.8, -0.5, 1.0, -0.5, 0.3];
 
+    /// The mass matrix with its factors formed once per (joint, link) is, bit for bit,
+    /// the sum formed pair by pair (as the controller and our dynamics each formed it
+    /// before they shared one).
     #[test]
-    fn mass_matrix_is_the_kinematic_models() {
+    fn mass_matrix_is_the_pairwise_sum() {
         let d = dynamics();
-        let mut frames = Vec::new();
-        d.frames(&Q, &mut frames);
-        let a = d.mass_matrix(&frames);
-        let b = d.model.mass_matrix(&Q);
-        assert!((a - b).abs().max() < 1e-12, "{a} {b}");
+        let frames = frames(&d, &Q);
+        let mut pairwise = Mat7::zeros();
+        for (ki, fi) in frames.iter().enumerate() {
+            let Some(i) = d.model.joint(ki) else { continue };
+            for (kj, fj) in frames.iter().enumerate().skip(ki) {
+                let Some(j) = d.model.joint(kj) else { continue };
+                let (oi, oj) = (fi.pose.translation.vector, fj.pose.translation.vector);
+                let mut v = 0.0;
+                for b in &frames[kj..] {
+                    v += b.mass
+                        * fi.axis
+                            .cross(&(b.com - oi))
+                            .dot(&fj.axis.cross(&(b.com - oj)))
+                        + fi.axis.dot(&(b.inertia * fj.axis));
+                }
+                pairwise[(i, j)] = v;
+                pairwise[(j, i)] = v;
+            }
+        }
+        assert_eq!(d.model.mass_matrix(&Q), pairwise);
     }
 
     /// Kinetic energy T = ½ qdᵀ M(q) qd; the Coriolis torques satisfy
@@ -226,9 +214,7 @@ mod tests {
     #[test]
     fn coriolis_power_is_half_the_inertia_rate() {
         let d = dynamics();
-        let mut frames = Vec::new();
-        d.frames(&Q, &mut frames);
-        let c = d.bias(&frames, &QD, Vector3::zeros());
+        let c = d.bias(&frames(&d, &Q), &QD, Vector3::zeros(), &mut Vec::new());
         let eps = 1e-6;
         let shifted = |s: f64| -> Mat7 {
             let q: [f64; NUM_JOINTS] = std::array::from_fn(|j| Q[j] + s * QD[j]);
@@ -246,13 +232,9 @@ mod tests {
     fn gravity_torques_are_the_potential_gradient() {
         let d = dynamics();
         let g = Vector3::new(0.0, 0.0, -9.81);
-        let mut frames = Vec::new();
-        d.frames(&Q, &mut frames);
-        let tau = d.bias(&frames, &[0.0; NUM_JOINTS], g);
+        let tau = d.bias(&frames(&d, &Q), &[0.0; NUM_JOINTS], g, &mut Vec::new());
         let potential = |q: &[f64; NUM_JOINTS]| -> f64 {
-            let mut f = Vec::new();
-            d.frames(q, &mut f);
-            f.iter().map(|l| -l.mass * g.dot(&l.com)).sum()
+            frames(&d, q).iter().map(|l| -l.mass * g.dot(&l.com)).sum()
         };
         for j in 0..NUM_JOINTS {
             let eps = 1e-6;
@@ -269,23 +251,19 @@ mod tests {
     /// integrator's first-order error, which shrinks with the step).
     #[test]
     fn free_motion_conserves_energy() {
-        let d = dynamics();
         let energy = |q: &[f64; NUM_JOINTS], qd: &[f64; NUM_JOINTS]| {
             let v = Vec7::from_column_slice(qd);
-            0.5 * (v.transpose() * d.model.mass_matrix(q) * v)[0]
+            0.5 * (v.transpose() * dynamics().model.mass_matrix(q) * v)[0]
         };
         let e0 = energy(&Q, &QD);
         let drift = |substeps: usize| {
+            let d = dynamics_with(substeps);
             let (mut q, mut qd) = (Q, QD);
+            let mut scratch = StepScratch::default();
             for _ in 0..200 {
-                assert!(d.step(
-                    &mut q,
-                    &mut qd,
-                    &[0.0; NUM_JOINTS],
-                    0.0025,
-                    substeps,
-                    Vector3::zeros()
-                ));
+                scratch.kin.update(&d.model, &q);
+                let zero = [0.0; NUM_JOINTS];
+                assert!(d.step(&mut q, &mut qd, &zero, Vector3::zeros(), &mut scratch));
             }
             (energy(&q, &qd) - e0).abs() / e0
         };

@@ -47,6 +47,84 @@ pub(crate) struct ArmModel {
     pub bat_half_length: f64,
 }
 
+/// A 7 x 7 joint-space matrix.
+pub(crate) type Mat7 = SMatrix<f64, NUM_JOINTS, NUM_JOINTS>;
+
+/// World-frame quantities of one chain link for a configuration.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LinkFrame {
+    /// Pose of the joint frame (after the joint's rotation; the joint's axis passes
+    /// through its origin): the link's pose of [`ArmModel::link_poses`].
+    pub pose: Isometry3<f64>,
+    /// World joint axis, zero for a fixed joint.
+    pub axis: Vector3<f64>,
+    /// Mass (kg).
+    pub mass: f64,
+    /// World centre of mass.
+    pub com: Vector3<f64>,
+    /// World inertia about the centre of mass.
+    pub inertia: Matrix3<f64>,
+}
+
+/// The chain's frames at one configuration and its joint-space inertia matrix there, with
+/// the scratch space of the latter: kept between physics steps, so that a step allocates
+/// nothing, and computed once per configuration for everyone who needs them (the
+/// controller, the contact window, our dynamics).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct ChainKinematics {
+    /// The frames of [`ArmModel::frames`].
+    pub frames: Vec<LinkFrame>,
+    /// The joint-space inertia matrix M(q) (kg m^2).
+    pub mass: Mat7,
+    lever: Vec<Vector3<f64>>,
+    spin: Vec<Vector3<f64>>,
+}
+
+impl ChainKinematics {
+    /// Sets the frames and the mass matrix to those of `model` at joint angles `q`.
+    pub fn update(&mut self, model: &ArmModel, q: &[f64; NUM_JOINTS]) {
+        model.frames(q, &mut self.frames);
+        self.update_mass(model);
+    }
+
+    /// The joint-space inertia matrix of the frames (composite rigid bodies):
+    /// `M_ij = sum_b m_b (a_i x (c_b - o_i)) . (a_j x (c_b - o_j)) + a_i^T I_b a_j` over the
+    /// links b beyond both joints. The cross products `a_i x (c_b - o_i)` and the products
+    /// `I_b a_j` are formed once per (joint, link) here; the sums are the same, term by term
+    /// and in the same order, as forming them anew for every pair.
+    fn update_mass(&mut self, model: &ArmModel) {
+        let frames = &self.frames;
+        let n = frames.len();
+        // Per revolute joint i (chain position k_i) and link b >= k_i, at i * n + b.
+        self.lever.clear();
+        self.lever.resize(NUM_JOINTS * n, Vector3::zeros());
+        self.spin.clear();
+        self.spin.resize(NUM_JOINTS * n, Vector3::zeros());
+        let mut at = [0usize; NUM_JOINTS];
+        for (k, f) in frames.iter().enumerate() {
+            let Some(i) = model.joint(k) else { continue };
+            at[i] = k;
+            for (b, link) in frames.iter().enumerate().skip(k) {
+                self.lever[i * n + b] = f.axis.cross(&(link.com - f.pose.translation.vector));
+                self.spin[i * n + b] = link.inertia * f.axis;
+            }
+        }
+        let m = &mut self.mass;
+        for i in 0..NUM_JOINTS {
+            let axis = frames[at[i]].axis;
+            for j in i..NUM_JOINTS {
+                let mut v = 0.0;
+                for (b, link) in frames.iter().enumerate().skip(at[j]) {
+                    v += link.mass * self.lever[i * n + b].dot(&self.lever[j * n + b])
+                        + axis.dot(&self.spin[j * n + b]);
+                }
+                m[(i, j)] = v;
+                m[(j, i)] = v;
+            }
+        }
+    }
+}
+
 pub(crate) fn urdf_pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
     let t = Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]);
     // URDF rpy: R = Rz(yaw) Ry(pitch) Rx(roll), which is nalgebra's from_euler_angles.
@@ -77,24 +155,7 @@ impl ArmModel {
             current = j.parent.link.clone();
         }
         path.reverse();
-        let detail = path
-            .iter()
-            .map(|j| {
-                let kind = match j.joint_type {
-                    urdf_rs::JointType::Revolute => "revolute",
-                    urdf_rs::JointType::Fixed => "fixed",
-                    urdf_rs::JointType::Continuous => "continuous",
-                    urdf_rs::JointType::Prismatic => "prismatic",
-                    _ => "other",
-                };
-                format!("{} ({kind})", j.name)
-            })
-            .collect::<Vec<_>>()
-            .join(", ");
-        let detail = format!(
-            "it runs from {current} (the link without a parent joint) to {}: {detail}",
-            bat.name
-        );
+        let detail = chain_detail(&path, &current, &bat.name);
         let mut chain = Vec::with_capacity(path.len());
         let mut link_names = vec![current.clone()];
         let mut joint_names = Vec::new();
@@ -104,26 +165,7 @@ impl ArmModel {
         for j in path {
             let revolute = match j.joint_type {
                 urdf_rs::JointType::Revolute => {
-                    let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-                    let axis =
-                        Unit::try_new(axis, 1e-9).ok_or_else(|| TballError::UrdfUnsupported {
-                            message: format!("joint {} has a zero axis", j.name),
-                        })?;
-                    let ordered = j.limit.lower < j.limit.upper;
-                    if !ordered {
-                        return Err(TballError::UrdfUnsupported {
-                            message: format!(
-                                "joint {} has lower limit {} >= upper limit {}",
-                                j.name, j.limit.lower, j.limit.upper
-                            ),
-                        });
-                    }
-                    let positive = j.limit.effort > 0.0;
-                    if !positive {
-                        return Err(TballError::UrdfUnsupported {
-                            message: format!("joint {} has a non-positive effort limit", j.name),
-                        });
-                    }
+                    let axis = revolute_axis(j)?;
                     let index = joint_names.len();
                     joint_names.push(j.name.clone());
                     limits.push((j.limit.lower, j.limit.upper));
@@ -145,29 +187,7 @@ impl ArmModel {
                     });
                 }
             };
-            let child_inertial = robot
-                .links
-                .iter()
-                .find(|l| l.name == j.child.link)
-                .map(|l| {
-                    let o = urdf_pose(&l.inertial.origin);
-                    let i = &l.inertial.inertia;
-                    let local = Matrix3::new(
-                        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
-                    );
-                    let r = o.rotation.to_rotation_matrix();
-                    (
-                        l.inertial.mass.value,
-                        o.translation.vector,
-                        r * local * r.transpose(),
-                    )
-                })
-                .ok_or_else(|| TballError::UrdfUnsupported {
-                    message: format!(
-                        "joint {} has an unknown child link {}",
-                        j.name, j.child.link
-                    ),
-                })?;
+            let child_inertial = child_inertial(robot, j)?;
             link_names.push(j.child.link.clone());
             chain.push(ChainJoint {
                 child_inertial,
@@ -182,25 +202,7 @@ impl ArmModel {
                 detail,
             });
         }
-        let cyl = bat
-            .collision
-            .iter()
-            .find_map(|c| match c.geometry {
-                urdf_rs::Geometry::Cylinder { radius, length } => {
-                    Some((urdf_pose(&c.origin), radius, length))
-                }
-                _ => None,
-            })
-            .ok_or_else(|| TballError::NoBat {
-                message: format!("bat link {} has no cylinder collision shape", bat.name),
-            })?;
-        let (pose, _radius, length) = cyl;
-        let center = pose.translation.vector;
-        let mut axis = pose.rotation * Vector3::z();
-        // Point the axis from the grip (the link origin) towards the tip.
-        if (center + axis * 0.5 * length).norm() < (center - axis * 0.5 * length).norm() {
-            axis = -axis;
-        }
+        let (center, axis, length) = bat_cylinder(bat)?;
         Ok(Self {
             chain,
             link_names,
@@ -210,7 +212,7 @@ impl ArmModel {
             velocities,
             bat_link: bat.name.clone(),
             bat_center: center,
-            bat_axis: Unit::new_normalize(axis),
+            bat_axis: axis,
             bat_half_length: 0.5 * length,
         })
     }
@@ -231,61 +233,50 @@ impl ArmModel {
         poses
     }
 
-    /// Joint-space inertia matrix M(q) (kg m^2) of the chain (composite rigid bodies):
-    /// `M_ij = sum_b m_b (a_i x (c_b - o_i)) . (a_j x (c_b - o_j)) + a_i^T I_b a_j` over the
-    /// links b beyond both joints.
-    pub fn mass_matrix(&self, q: &[f64; NUM_JOINTS]) -> SMatrix<f64, NUM_JOINTS, NUM_JOINTS> {
-        let poses = self.link_poses(q);
-        // Per revolute joint: chain position, world axis, world origin.
-        let mut axes = [(0usize, Vector3::zeros(), Vector3::zeros()); NUM_JOINTS];
-        for (k, joint) in self.chain.iter().enumerate() {
-            if let Some((axis, i)) = joint.revolute {
-                let frame = &poses[k + 1];
-                axes[i] = (
-                    k,
-                    frame.rotation * axis.into_inner(),
-                    frame.translation.vector,
-                );
+    /// Joint-space inertia matrix M(q) (kg m^2) of the chain at joint angles `q`
+    /// ([`ChainKinematics::update`]).
+    pub fn mass_matrix(&self, q: &[f64; NUM_JOINTS]) -> Mat7 {
+        let mut kin = ChainKinematics::default();
+        kin.update(self, q);
+        kin.mass
+    }
+
+    /// World-frame quantities of every chain link for joint angles `q` (the poses of
+    /// [`ArmModel::link_poses`] without the root), written into `out`.
+    pub fn frames(&self, q: &[f64; NUM_JOINTS], out: &mut Vec<LinkFrame>) {
+        out.clear();
+        let mut pose = Isometry3::identity();
+        for j in &self.chain {
+            pose *= j.origin;
+            let mut axis = Vector3::zeros();
+            if let Some((a, i)) = j.revolute {
+                pose *= UnitQuaternion::from_axis_angle(&a, q[i]);
+                axis = pose.rotation * a.into_inner();
             }
+            let (m, com, inertia) = &j.child_inertial;
+            let r = pose.rotation.to_rotation_matrix();
+            out.push(LinkFrame {
+                pose,
+                axis,
+                mass: *m,
+                com: (pose * nalgebra::Point3::from(*com)).coords,
+                inertia: r * inertia * r.transpose(),
+            });
         }
-        // Per link: mass, world centre of mass, world inertia.
-        let links: Vec<(f64, Vector3<f64>, Matrix3<f64>)> = self
-            .chain
-            .iter()
-            .enumerate()
-            .map(|(b, link)| {
-                let pose = &poses[b + 1];
-                let (m, com, inertia) = &link.child_inertial;
-                let c = (pose * nalgebra::Point3::from(*com)).coords;
-                let r = pose.rotation.to_rotation_matrix();
-                (*m, c, r * inertia * r.transpose())
-            })
-            .collect();
-        let mut mm = SMatrix::<f64, NUM_JOINTS, NUM_JOINTS>::zeros();
-        for i in 0..NUM_JOINTS {
-            for j in i..NUM_JOINTS {
-                let (ki, ai, oi) = &axes[i];
-                let (kj, aj, oj) = &axes[j];
-                let start = (*ki).max(*kj);
-                let mut v = 0.0;
-                for (m, c, inertia) in &links[start..] {
-                    v +=
-                        m * ai.cross(&(c - oi)).dot(&aj.cross(&(c - oj))) + ai.dot(&(inertia * aj));
-                }
-                mm[(i, j)] = v;
-                mm[(j, i)] = v;
-            }
-        }
-        mm
+    }
+
+    /// The joint index of chain link `k`, if its joint is revolute.
+    pub fn joint(&self, k: usize) -> Option<usize> {
+        self.chain[k].revolute.map(|(_, i)| i)
     }
 
     /// Distance (m) from `point` to the segment from the origin of the bat's parent link
-    /// (the hand) to the bat tip, for joint angles `q`.
-    pub fn hand_bat_distance(&self, q: &[f64; NUM_JOINTS], point: &[f64; 3]) -> f64 {
-        let poses = self.link_poses(q);
-        let n = poses.len();
-        let bat = poses[n - 1];
-        let hand = if n >= 2 { poses[n - 2] } else { bat };
+    /// (the hand) to the bat tip, for the frames of [`ArmModel::frames`].
+    pub fn hand_bat_distance(&self, frames: &[LinkFrame], point: &[f64; 3]) -> f64 {
+        let n = frames.len();
+        let root = Isometry3::identity();
+        let bat = frames.last().map_or(root, |f| f.pose);
+        let hand = if n >= 2 { frames[n - 2].pose } else { root };
         let a = hand.translation.vector;
         let tip_local = self.bat_center + self.bat_axis.into_inner() * self.bat_half_length;
         let b = (bat * nalgebra::Point3::from(tip_local)).coords;
@@ -309,4 +300,101 @@ impl ArmModel {
         let p = pose * nalgebra::Point3::from(local);
         (p.coords, pose.rotation * self.bat_axis.into_inner())
     }
+}
+
+/// The joints of the chain `path` (root to bat) with their types, for error messages.
+fn chain_detail(path: &[&urdf_rs::Joint], root: &str, bat: &str) -> String {
+    let joints = path
+        .iter()
+        .map(|j| {
+            let kind = match j.joint_type {
+                urdf_rs::JointType::Revolute => "revolute",
+                urdf_rs::JointType::Fixed => "fixed",
+                urdf_rs::JointType::Continuous => "continuous",
+                urdf_rs::JointType::Prismatic => "prismatic",
+                _ => "other",
+            };
+            format!("{} ({kind})", j.name)
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
+    format!("it runs from {root} (the link without a parent joint) to {bat}: {joints}")
+}
+
+/// The unit axis of revolute joint `j`, checking its axis and limits.
+fn revolute_axis(j: &urdf_rs::Joint) -> Result<Unit<Vector3<f64>>, TballError> {
+    let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+    let axis = Unit::try_new(axis, 1e-9).ok_or_else(|| TballError::UrdfUnsupported {
+        message: format!("joint {} has a zero axis", j.name),
+    })?;
+    let ordered = j.limit.lower < j.limit.upper;
+    if !ordered {
+        return Err(TballError::UrdfUnsupported {
+            message: format!(
+                "joint {} has lower limit {} >= upper limit {}",
+                j.name, j.limit.lower, j.limit.upper
+            ),
+        });
+    }
+    let positive = j.limit.effort > 0.0;
+    if !positive {
+        return Err(TballError::UrdfUnsupported {
+            message: format!("joint {} has a non-positive effort limit", j.name),
+        });
+    }
+    Ok(axis)
+}
+
+/// Mass, centre of mass and inertia about it (child link frame) of joint `j`'s child link.
+fn child_inertial(
+    robot: &urdf_rs::Robot,
+    j: &urdf_rs::Joint,
+) -> Result<(f64, Vector3<f64>, Matrix3<f64>), TballError> {
+    robot
+        .links
+        .iter()
+        .find(|l| l.name == j.child.link)
+        .map(|l| {
+            let o = urdf_pose(&l.inertial.origin);
+            let i = &l.inertial.inertia;
+            let local = Matrix3::new(
+                i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+            );
+            let r = o.rotation.to_rotation_matrix();
+            (
+                l.inertial.mass.value,
+                o.translation.vector,
+                r * local * r.transpose(),
+            )
+        })
+        .ok_or_else(|| TballError::UrdfUnsupported {
+            message: format!(
+                "joint {} has an unknown child link {}",
+                j.name, j.child.link
+            ),
+        })
+}
+
+/// The bat link's cylinder: its centre and unit axis (grip to tip) in the link frame and
+/// its length (m).
+fn bat_cylinder(
+    bat: &urdf_rs::Link,
+) -> Result<(Vector3<f64>, Unit<Vector3<f64>>, f64), TballError> {
+    let (pose, length) = bat
+        .collision
+        .iter()
+        .find_map(|c| match c.geometry {
+            urdf_rs::Geometry::Cylinder { length, .. } => Some((urdf_pose(&c.origin), length)),
+            _ => None,
+        })
+        .ok_or_else(|| TballError::NoBat {
+            message: format!("bat link {} has no cylinder collision shape", bat.name),
+        })?;
+    let center = pose.translation.vector;
+    let mut axis = pose.rotation * Vector3::z();
+    // Point the axis from the grip (the link origin) towards the tip.
+    if (center + axis * 0.5 * length).norm() < (center - axis * 0.5 * length).norm() {
+        axis = -axis;
+    }
+    Ok((center, Unit::new_normalize(axis), length))
 }

@@ -18,23 +18,32 @@
 
 mod ballistics;
 mod config;
+mod contact;
+mod controller;
 mod demo;
 mod dynamics;
+mod episode;
 mod error;
 mod kinematics;
+mod motion;
 mod recording;
 mod sim;
+mod stepper;
 mod trajectory;
+mod world;
 
 pub use ballistics::{FlightPoint, ballistic_flight, ballistic_landing_time, ballistic_landing_x};
 pub use config::{
     ArmDynamicsKind, BallParams, ControllerGains, MAX_PHYSICS_DT, MAX_POLICY_DT, MIN_PHYSICS_DT,
     TballConfig,
 };
-pub use demo::{DemoParams, SwingDesign, demonstration_swing};
+pub use contact::ContactInfo;
+pub use demo::{DemoParams, SwingDesign};
+pub use episode::{Episode, EpisodeOptions};
 pub use error::TballError;
+pub use motion::{ArmMotion, ArmTrajectory};
 pub use recording::{Pose, Recording, ShapeInfo, ShapeKind};
-pub use sim::{ArmMotion, ArmTrajectory, ContactInfo, Episode, EpisodeOptions, TballSim};
+pub use sim::{TballSim, demonstration_swing};
 pub use trajectory::JointTrajectory;
 
 /// Number of actuated joints of the arm (and of motor primitives).
