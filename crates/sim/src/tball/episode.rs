@@ -242,7 +242,7 @@ impl<'a> EpisodeRun<'a> {
             self.tracking.observe(&q, &qd, &d.q, &sim.model.velocities);
         }
         if let Some(rec) = self.recording.as_mut()
-            && step % cfg.substeps() == 0
+            && step.is_multiple_of(cfg.substeps())
             && in_swing
         {
             let native = self.stepper.is_native();

@@ -375,11 +375,12 @@ fn child_inertial(
         })
 }
 
+/// Centre, unit axis and length of the bat's cylinder ([`bat_cylinder`]).
+type BatCylinder = (Vector3<f64>, Unit<Vector3<f64>>, f64);
+
 /// The bat link's cylinder: its centre and unit axis (grip to tip) in the link frame and
 /// its length (m).
-fn bat_cylinder(
-    bat: &urdf_rs::Link,
-) -> Result<(Vector3<f64>, Unit<Vector3<f64>>, f64), TballError> {
+fn bat_cylinder(bat: &urdf_rs::Link) -> Result<BatCylinder, TballError> {
     let (pose, length) = bat
         .collision
         .iter()
