@@ -36,7 +36,7 @@ use motorskill_primitives::exploration::Exploration;
 use motorskill_primitives::imitation::{Demonstration, FitMethod, fit_dmp};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, Representation, TaskKind};
-use motorskill_sim::tuned::{lookup, tuned_method};
+use motorskill_sim::tuned::lookup;
 use rand_chacha::ChaCha8Rng;
 
 /// The bundled demonstration.
@@ -166,21 +166,21 @@ fn run() -> Result<(), Box<dyn Error>> {
     let task = ImitatedReach { benchmark, theta };
 
     let row = lookup(policy, kind, EstimatorKind::Enac).ok_or("no tuned eNAC row")?;
-    let mut enac = tuned_method(row).map_err(|e| -> Box<dyn Error> { e })?;
+    let mut enac = row.params().build()?;
     let config = LearnConfig::default().budget(600).seed(3);
     let result = learn(&task, &mut enac, &config, &mut [])?;
     // The loop evaluates the initial θ (the imitation) before the first update.
     let imitated = result.history[0].gap.ok_or("no optimum")?;
     let learned = result.final_gap.ok_or("no optimum")?;
     println!("after imitation: gap {imitated:.3e} (θ0 = 0 has gap 1)");
-    let step = match row.step {
+    let step = match row.params.step {
         Some(StepRule::Fixed { alpha }) => format!("α = {alpha}"),
         Some(StepRule::NaturalKl { epsilon }) => format!("KL bound ε = {epsilon}"),
         None => "no step rule".into(),
     };
     println!(
         "after learning:  gap {learned:.3e} ({} rollouts of eNAC, σ = {}, {step})",
-        result.rollouts, row.sigma
+        result.rollouts, row.params.sigma
     );
 
     if learned >= 0.5 * imitated {

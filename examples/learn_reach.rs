@@ -12,13 +12,13 @@ use motorskill_estimators::EstimatorKind;
 use motorskill_estimators::learn::{LearnConfig, learn};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
-use motorskill_sim::tuned::{lookup, tuned_method};
+use motorskill_sim::tuned::lookup;
 
 fn main() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let (policy, task) = (PolicyKind::Dmp, TaskKind::Reach);
     let reach = BenchmarkTask::new(Benchmark::new(policy, task)?)?;
     let row = lookup(policy, task, EstimatorKind::Enac).ok_or("no tuned eNAC row")?;
-    let mut enac = tuned_method(row)?;
+    let mut enac = row.params().build()?;
     let config = LearnConfig::default().budget(1000).seed(1);
     let result = learn(&reach, &mut enac, &config, &mut [])?;
     let gap = result.final_gap.ok_or("the benchmark knows its optimum")?;

@@ -6,35 +6,54 @@
 //! < `--config FILE` (TOML, unknown keys rejected) < explicit flags.
 
 use anyhow::{Context, Result, bail};
+use clap::builder::{PossibleValue, TypedValueParser};
+use motorskill_estimators::EstimatorKind;
+pub use motorskill_estimators::learn::StepKind;
 use motorskill_estimators::learn::{
-    FdMethod, FisherShrinkage, LearnConfig, Method, MethodKind, PolicyGradient, Reuse, SnrStep,
+    CATALOG, LearnConfig, Method, MethodKind, MethodOptions, MethodParams, Opt, Reuse, SnrStep,
+    Tune,
 };
-use motorskill_estimators::{
-    Enac, EnacTv, EstimatorKind, Gpomdp, GradientEstimator, Regularization, Reinforce, StepRule,
-};
-use motorskill_primitives::exploration::Exploration;
 use motorskill_sim::benchmark::{PolicyKind, TaskKind};
-use motorskill_sim::tuned::{DEFAULT_BATCH, default_fd_delta, parameter_space_method};
+use motorskill_sim::tuned::default_fd_delta;
 use serde::{Deserialize, Serialize};
 
-/// The update rule's kind (Table 1 / Eq. 35).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum StepKind {
-    /// Fixed learning rate: Δθ = α g.
-    Fixed,
-    /// Natural-gradient step bounded in KL: ½ΔθᵀFΔθ = ε (Eq. 35).
-    Kl,
+/// clap parser of a method name whose possible values (in `--help`) are the
+/// catalog's names with their help text
+/// ([`motorskill_estimators::learn::CATALOG`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MethodParser;
+
+impl TypedValueParser for MethodParser {
+    type Value = MethodKind;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<MethodKind, clap::Error> {
+        parse_method.parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
+        Some(Box::new(
+            CATALOG
+                .iter()
+                .map(|i| PossibleValue::new(i.name).help(i.help)),
+        ))
+    }
 }
 
-impl StepKind {
-    /// The name used on the command line and in TOML files.
-    pub fn name(self) -> &'static str {
-        match self {
-            StepKind::Fixed => "fixed",
-            StepKind::Kl => "kl",
-        }
-    }
+/// clap parser of a method name kept as the name (`learn`'s setting, which
+/// a TOML file may set too).
+pub fn method_name_parser() -> impl TypedValueParser<Value = String> {
+    MethodParser.map(|k| k.name().to_string())
+}
+
+/// clap parser of a step rule's kind.
+pub fn step_parser() -> impl TypedValueParser<Value = StepKind> {
+    clap::builder::PossibleValuesParser::new(StepKind::ALL.map(StepKind::name))
+        .map(|s| s.parse::<StepKind>().unwrap_or(StepKind::Fixed))
 }
 
 /// Every option of a learning run, declared once: the flags of
@@ -53,14 +72,14 @@ pub struct LearnSettings {
     #[arg(long, value_parser = parse_task)]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub task: Option<TaskKind>,
-    /// Learning method: the paper's fd, reinforce, gpomdp, enac, enac-tv, or
-    /// the parameter-space cmaes, pibb, power, pgpe, more [default: enac].
-    #[arg(long, alias = "estimator", value_name = "METHOD")]
+    /// Learning method, one of the catalog's (listed with `--help`)
+    /// [default: enac].
+    #[arg(long, alias = "estimator", value_name = "METHOD", value_parser = method_name_parser())]
     #[serde(default, alias = "estimator", skip_serializing_if = "Option::is_none")]
     pub method: Option<String>,
-    /// Rollouts per update M; for cmaes the population λ, for pibb and power
-    /// the samples per update [default: 15; cmaes 4 + ⌊3 ln K⌋, pibb and
-    /// power their own].
+    /// Rollouts per update M of the paper's methods; the population or
+    /// samples per update of the parameter-space methods [default: 15 for
+    /// the paper's methods, the others their own, as tuned by compare].
     #[arg(long, allow_negative_numbers = true)]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub batch: Option<usize>,
@@ -69,8 +88,8 @@ pub struct LearnSettings {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rollouts: Option<usize>,
     /// Exploration standard deviation: σ on the accelerations for the
-    /// paper's methods; for cmaes, pibb, power and pgpe the initial σ0 of the
-    /// parameter perturbations θ̃ ~ N(θ, σ0² I) [default: tuned by compare].
+    /// action-space methods; for the parameter-space methods the initial σ0
+    /// of the perturbations θ̃ ~ N(θ, σ0² I) [default: tuned by compare].
     #[arg(long, allow_negative_numbers = true)]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma: Option<f64>,
@@ -81,7 +100,7 @@ pub struct LearnSettings {
     /// Update rule: fixed (Δθ = α g; for enac/enac-tv θ ← θ + αw) or kl
     /// (½ΔθᵀFΔθ = ε, Eq. 35; natural estimators only) [default: tuned by
     /// compare].
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = step_parser())]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub step: Option<StepKind>,
     /// Learning rate α (fixed) or KL bound ε (kl) [default: tuned by compare].
@@ -205,20 +224,6 @@ impl LearnSettings {
     }
 }
 
-/// Tuning of one method on one (policy, task): σ (or σ0), step rule and
-/// size, M, from the typed table of [`motorskill_sim::tuned`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Tuning {
-    /// Exploration σ (σ0 in parameter space).
-    pub sigma: f64,
-    /// Update rule, for the methods that take one.
-    pub step: Option<StepKind>,
-    /// Its size.
-    pub step_size: Option<f64>,
-    /// Rollouts per update, where the table sets it (else the method's default).
-    pub batch: Option<usize>,
-}
-
 /// Exploration σ per representation where the tuned table has no entry
 /// (docs/definition.md leaves it open).
 pub fn default_sigma(policy: PolicyKind) -> f64 {
@@ -228,70 +233,23 @@ pub fn default_sigma(policy: PolicyKind) -> f64 {
     }
 }
 
-/// The step rule a method uses when the tuned table has no entry:
-/// natural estimators a KL-bounded step (Eq. 35), vanilla ones, fd and pgpe
-/// a fixed learning rate (Table 1); cmaes, pibb and power none.
-pub fn step_kind(method: MethodKind) -> Option<StepKind> {
-    step_kinds(method).first().copied()
-}
-
-/// The step rules `motorskill compare` tunes a method with, the default
-/// first. Natural gradients may take either the KL-bounded step of Eq. 35 or
-/// a fixed learning rate θ ← θ + αw (Section 4.1: "it can be replaced by a
-/// constant learning rate"; Table 5); vanilla gradients, fd and pgpe take a
-/// fixed learning rate (Table 1); cmaes, pibb and power have no step rule
-/// (their update is a weighted mean of samples).
-pub fn step_kinds(method: MethodKind) -> &'static [StepKind] {
-    match method {
-        MethodKind::Paper(e) if e.is_natural() => &[StepKind::Kl, StepKind::Fixed],
-        MethodKind::Paper(_) | MethodKind::Pgpe => &[StepKind::Fixed],
-        MethodKind::Cmaes | MethodKind::Pibb | MethodKind::Power | MethodKind::More => &[],
-    }
-}
-
-/// The [`StepKind`] and size of a step rule.
-pub fn step_parts(step: StepRule) -> (StepKind, f64) {
-    match step {
-        StepRule::Fixed { alpha } => (StepKind::Fixed, alpha),
-        StepRule::NaturalKl { epsilon } => (StepKind::Kl, epsilon),
-    }
-}
-
-/// The step rule of a kind and size.
-pub fn step_rule(kind: StepKind, size: f64) -> StepRule {
-    match kind {
-        StepKind::Fixed => StepRule::Fixed { alpha: size },
-        StepKind::Kl => StepRule::NaturalKl { epsilon: size },
-    }
-}
-
-/// Tuned σ, step rule and size (from `motorskill compare`'s grid search at
-/// defaults, [`motorskill_sim::tuned::TUNED`]).
-pub fn tuned(policy: PolicyKind, task: TaskKind, method: MethodKind) -> Tuning {
+/// Tuned σ, step rule and size and M of a method (from `motorskill
+/// compare`'s grid search at defaults, [`motorskill_sim::tuned::TUNED`]);
+/// without a row, σ of [`default_sigma`] and the method's first step rule
+/// with a size of 1 (KL) or 1e-3 (fixed) where compare tunes one.
+pub fn tuned(policy: PolicyKind, task: TaskKind, method: MethodKind) -> MethodParams {
     match motorskill_sim::tuned::lookup(policy, task, method) {
-        Some(row) => {
-            let parts = row.step.map(step_parts);
-            Tuning {
-                sigma: row.sigma,
-                step: parts.map(|p| p.0),
-                step_size: parts.map(|p| p.1),
-                batch: row.batch,
-            }
-        }
+        Some(row) => row.params,
         None => {
-            // The paper's methods: the fallback rule; the parameter-space
-            // methods: their own default (pgpe's dimensionless α).
-            let step = if method.is_paper() {
-                step_kind(method)
-            } else {
-                None
-            };
-            Tuning {
-                sigma: default_sigma(policy),
-                step,
-                step_size: step.map(|k| if k == StepKind::Kl { 1.0 } else { 1e-3 }),
-                batch: None,
+            let info = method.info();
+            let mut p = MethodParams::new(method, default_sigma(policy));
+            if info.tune != Tune::Sigma0 {
+                p.step = info
+                    .steps
+                    .first()
+                    .map(|&k| k.rule(if k == StepKind::Kl { 1.0 } else { 1e-3 }));
             }
+            p
         }
     }
 }
@@ -299,18 +257,14 @@ pub fn tuned(policy: PolicyKind, task: TaskKind, method: MethodKind) -> Tuning {
 /// Default rollout budget of `learn`.
 pub const DEFAULT_ROLLOUTS: usize = 1000;
 
-/// An option a method does not take.
-fn not_taken(option: &str, method: MethodKind, takers: &str) -> anyhow::Error {
-    anyhow::anyhow!("invalid option {option}: {method} does not take it (only {takers})")
-}
-
 impl LearnSettings {
     /// Resolves the settings: policy, task and method default to dmp,
     /// reach and enac; everything else to the tuned defaults of that triple.
     /// Every option the method takes is set in the result; options it does
-    /// not take are errors when given and stay unset (`batch` also stays
-    /// unset for the parameter-space methods without a tuned M: their own
-    /// default; `tv_segments` when absent: the literal Table 6).
+    /// not take are errors (the catalog's rules, [`MethodParams::check`])
+    /// and stay as given (`batch` stays unset for the parameter-space
+    /// methods without a tuned or catalog M: their own default;
+    /// `tv_segments` when absent: the literal Table 6).
     pub fn resolve(&self) -> Result<Self> {
         let p = self;
         let policy = p.policy.unwrap_or(PolicyKind::Dmp);
@@ -318,90 +272,26 @@ impl LearnSettings {
         let method = p.method.clone().unwrap_or_else(|| "enac".into());
         let kind: MethodKind = method.parse()?;
         let tuning = tuned(policy, task, kind);
-        let rules = step_kinds(kind);
-        if rules.is_empty() {
-            if p.step.is_some() {
-                return Err(not_taken(
-                    "step",
-                    kind,
-                    "fd, reinforce, gpomdp, enac, enac-tv, pgpe",
-                ));
-            }
-            if p.step_size.is_some() {
-                return Err(not_taken(
-                    "step-size",
-                    kind,
-                    "fd, reinforce, gpomdp, enac, enac-tv, pgpe",
-                ));
-            }
+        let params = tuning.override_step(p.step, p.step_size)?;
+        if p.pegasus == Some(true) {
+            kind.refuse_unless_taken(Opt::Pegasus, "pegasus")?;
         }
-        if let Some(step) = p.step
-            && !rules.contains(&step)
-        {
-            if rules == [StepKind::Fixed] {
-                bail!(
-                    "invalid option step {}: {kind} takes only a fixed learning rate (--step fixed); KL-bounded steps are for enac and enac-tv",
-                    step.name()
-                );
-            }
-            bail!(
-                "invalid option step {}: {kind} takes no step rule",
-                step.name()
-            );
-        }
-        if let (Some(step), Some(tuned_step)) = (p.step, tuning.step)
-            && step != tuned_step
-            && p.step_size.is_none()
-        {
-            bail!(
-                "step {} needs a step-size: the tuned default {} for {policy} {task} {method} is for the {} rule",
-                step.name(),
-                tuning.step_size.unwrap_or(f64::NAN),
-                tuned_step.name()
-            );
-        }
-        if p.rho.is_some() && !kind.explores_actions() {
-            return Err(not_taken(
-                "rho",
-                kind,
-                "the action-space methods reinforce, gpomdp, enac, enac-tv",
-            ));
-        }
-        if p.fd_delta.is_some() && kind != MethodKind::Paper(EstimatorKind::Fd) {
-            return Err(not_taken("fd-delta", kind, "fd"));
-        }
-        let ridge_takers = [
-            EstimatorKind::Fd,
-            EstimatorKind::Enac,
-            EstimatorKind::EnacTv,
-        ];
-        let takes_ridge = kind.estimator().is_some_and(|e| ridge_takers.contains(&e));
-        if p.ridge.is_some() && !takes_ridge {
-            return Err(not_taken("ridge", kind, "fd, enac, enac-tv"));
-        }
-        if p.pegasus == Some(true) && !kind.is_paper() {
-            return Err(not_taken(
-                "pegasus",
-                kind,
-                "the paper's fd, reinforce, gpomdp, enac, enac-tv",
-            ));
-        }
-        let paper = kind.is_paper();
         let s = LearnSettings {
             policy: Some(policy),
             task: Some(task),
             method: Some(method),
-            batch: p.batch.or(tuning.batch).or(paper.then_some(DEFAULT_BATCH)),
+            batch: p.batch.or(tuning.batch).or(kind.info().default_batch),
             rollouts: Some(p.rollouts.unwrap_or(DEFAULT_ROLLOUTS)),
             sigma: Some(p.sigma.unwrap_or(tuning.sigma)),
-            rho: kind.explores_actions().then(|| p.rho.unwrap_or(0.0)),
-            step: p.step.or(tuning.step),
-            step_size: p.step_size.or(tuning.step_size),
+            rho: p.rho.or(kind.takes(Opt::ActionNoise).then_some(0.0)),
+            step: params.step_kind(),
+            step_size: params.step_size(),
             seed: Some(p.seed.unwrap_or(0)),
             pegasus: Some(p.pegasus.unwrap_or(false)),
-            fd_delta: (kind == MethodKind::Paper(EstimatorKind::Fd))
-                .then(|| p.fd_delta.unwrap_or(default_fd_delta(policy))),
-            ridge: takes_ridge.then(|| p.ridge.unwrap_or(0.0)),
+            fd_delta: p
+                .fd_delta
+                .or(kind.takes(Opt::FdDelta).then(|| default_fd_delta(policy))),
+            ridge: p.ridge.or(kind.takes(Opt::Ridge).then_some(0.0)),
             tv_segments: p.tv_segments,
             reuse: p.reuse,
             importance: p.importance,
@@ -436,131 +326,48 @@ impl LearnSettings {
             .pegasus(Self::get(self.pegasus, "pegasus")?))
     }
 
-    /// The method of resolved settings (options that only one method takes
-    /// are checked here); `num_steps`, when known, bounds `tv_segments`.
-    pub fn method(&self, num_steps: Option<usize>) -> Result<Box<dyn Method>> {
+    /// The method's parameters of resolved settings (not yet checked).
+    pub fn params(&self) -> Result<MethodParams> {
         let kind = self.method_kind()?;
-        let sigma = Self::get(self.sigma, "sigma")?;
-        if let Some(step_size) = self.step_size
-            && !(step_size.is_finite() && step_size > 0.0)
-        {
-            bail!("invalid step-size {step_size}: must be finite and > 0");
-        }
-        if let Some(n) = self.tv_segments {
-            if kind != MethodKind::Paper(EstimatorKind::EnacTv) {
-                return Err(not_taken("tv-segments", kind, "enac-tv"));
-            }
-            if n == 0 || num_steps.is_some_and(|s| n > s) {
-                bail!(
-                    "invalid option tv-segments: must lie in 1..={} (the steps of an episode), got {n}",
-                    num_steps.map_or("S".to_string(), |s| s.to_string())
-                );
-            }
-        }
-        if self.fisher_shrinkage.is_some() && kind != MethodKind::Paper(EstimatorKind::Enac) {
-            return Err(not_taken("fisher-shrinkage", kind, "enac"));
-        }
-        let Some(estimator) = kind.estimator() else {
-            if !(sigma.is_finite() && sigma > 0.0) {
-                bail!(
-                    "invalid sigma {sigma}: the initial exploration σ0 of {kind} must be finite and > 0"
-                );
-            }
-            let step = match (self.step, self.step_size) {
-                (Some(k), Some(size)) => Some(step_rule(k, size)),
-                _ => None,
-            };
-            return parameter_space_method(kind, sigma, self.batch, step)
-                .map_err(|e| anyhow::anyhow!("{e}"));
-        };
-        let step_size = Self::get(self.step_size, "step_size")?;
-        let step = Self::get(self.step, "step")?;
-        let batch = Self::get(self.batch, "batch")?;
-        let ridge = self.ridge.unwrap_or(0.0);
-        if !(ridge.is_finite() && ridge >= 0.0) {
-            bail!("invalid ridge {ridge}: must be finite and >= 0");
-        }
-        let regularization = if ridge > 0.0 {
-            Regularization::Tikhonov { lambda: ridge }
-        } else {
-            Regularization::None
-        };
-        let rule = step_rule(step, step_size);
-        if self.reuse.is_some() && estimator != EstimatorKind::Enac {
-            return Err(not_taken("reuse", kind, "enac"));
-        }
         if self.importance.is_some() && self.reuse.is_none() {
             bail!("invalid option importance: it weights reused rollouts; give --reuse N too");
         }
-        if self.reuse.is_some_and(|n| !(2..=64).contains(&n)) {
+        let mut p = MethodParams::new(kind, Self::get(self.sigma, "sigma")?);
+        p.step = match (self.step, self.step_size) {
+            (Some(k), Some(x)) => Some(k.rule(x)),
+            _ => None,
+        };
+        p.batch = self.batch;
+        p.options = MethodOptions {
+            rho: self.rho,
+            fd_delta: self.fd_delta,
+            ridge: self.ridge,
+            tv_segments: self.tv_segments,
+            reuse: self.reuse.map(|batches| Reuse {
+                batches,
+                importance: self.importance.unwrap_or(false),
+            }),
+            snr_step: (self.snr_step == Some(true)).then_some(SnrStep::Ratio),
+            fisher_shrinkage: self.fisher_shrinkage,
+            batch_growth: None,
+        };
+        Ok(p)
+    }
+
+    /// The method of resolved settings, built through the catalog
+    /// ([`MethodParams::build`]); `num_steps`, when known, bounds
+    /// `tv_segments`.
+    pub fn method(&self, num_steps: Option<usize>) -> Result<Box<dyn Method>> {
+        let params = self.params()?;
+        params.check()?;
+        if let (Some(n), Some(s)) = (self.tv_segments, num_steps)
+            && n > s
+        {
             bail!(
-                "invalid option reuse: must lie in 2..=64 batches, got {}",
-                self.reuse.unwrap_or(0)
+                "invalid option tv-segments: must lie in 1..={s} (the steps of an episode), got {n}"
             );
         }
-        if self.snr_step == Some(true) && !estimator.is_natural() {
-            return Err(not_taken("snr-step", kind, "enac, enac-tv"));
-        }
-        if let Some(lambda) = self.fisher_shrinkage {
-            if !(lambda > 0.0 && lambda <= 1.0) {
-                bail!("invalid option fisher-shrinkage {lambda}: must lie in (0, 1]");
-            }
-            if ridge > 0.0 {
-                bail!(
-                    "invalid option fisher-shrinkage: it replaces the Fisher solve that --ridge regularises; give one of them"
-                );
-            }
-        }
-        if estimator == EstimatorKind::Fd {
-            if step == StepKind::Kl {
-                bail!("invalid option step: fd has no Fisher matrix; use a fixed learning rate");
-            }
-            let mut fd = FdMethod::new()
-                .rollouts(batch)
-                .delta(Self::get(self.fd_delta, "fd_delta")?)
-                .alpha(step_size);
-            if ridge > 0.0 {
-                fd = fd.regularization(regularization);
-            }
-            return Ok(Box::new(fd));
-        }
-        let exploration = Exploration::ar1(sigma, self.rho.unwrap_or(0.0))?;
-        let reuse = self.reuse.map(|batches| Reuse {
-            batches,
-            importance: self.importance.unwrap_or(false),
-        });
-        let snr = (self.snr_step == Some(true)).then_some(SnrStep::Ratio);
-        let shrinkage = self
-            .fisher_shrinkage
-            .map(|lambda| FisherShrinkage { lambda });
-        let pg = |e: Box<dyn GradientEstimator + Send + Sync>| -> Box<dyn Method> {
-            let mut m = PolicyGradient::new(e, exploration)
-                .rollouts(batch)
-                .step(rule);
-            if let Some(r) = reuse {
-                m = m.reuse(r);
-            }
-            if let Some(z) = snr {
-                m = m.snr_step(z);
-            }
-            if let Some(f) = shrinkage {
-                m = m.fisher_shrinkage(f);
-            }
-            Box::new(m)
-        };
-        Ok(match estimator {
-            EstimatorKind::Reinforce => pg(Box::new(Reinforce::new())),
-            EstimatorKind::Gpomdp => pg(Box::new(Gpomdp::new())),
-            EstimatorKind::Enac => pg(Box::new(Enac::new().regularization(regularization))),
-            EstimatorKind::EnacTv => {
-                let mut tv = EnacTv::new().regularization(regularization);
-                if let Some(n) = self.tv_segments {
-                    tv = tv.time_segments(n);
-                }
-                pg(Box::new(tv))
-            }
-            EstimatorKind::Fd => unreachable!("fd is built above"),
-        })
+        Ok(params.build()?)
     }
 }
 
@@ -598,14 +405,14 @@ mod tests {
         let s = LearnSettings::default().resolve().unwrap();
         assert_eq!(
             (s.sigma, s.step, s.step_size),
-            (Some(t.sigma), t.step, t.step_size)
+            (Some(t.sigma), t.step_kind(), t.step_size())
         );
     }
 
     #[test]
     fn the_other_rule_needs_its_own_step_size() {
         let t = tuned(PolicyKind::Dmp, TaskKind::Reach, EstimatorKind::Enac.into());
-        let other = if t.step == Some(StepKind::Kl) {
+        let other = if t.step_kind() == Some(StepKind::Kl) {
             StepKind::Fixed
         } else {
             StepKind::Kl

@@ -126,50 +126,19 @@ fn small_compare_writes_every_output() {
     assert!(tuning.contains("pub const TUNED: &[Tuned] = &["));
     for r in &rows {
         let step = match r[4] {
-            "alpha" => format!("StepRule::Fixed {{ alpha: {} }}", r[5]),
-            "epsilon" => format!("StepRule::NaturalKl {{ epsilon: {} }}", r[5]),
-            _ => String::new(),
+            "alpha" => format!("alpha({})", r[5]),
+            "epsilon" => format!("epsilon({})", r[5]),
+            _ => "None".into(),
         };
-        let method = match r[2] {
-            "fd" => "Fd",
-            "reinforce" => "Reinforce",
-            "gpomdp" => "Gpomdp",
-            "enac" => "Enac",
-            "enac-tv" => "EnacTv",
-            "cmaes" => "Cmaes",
-            "pibb" => "Pibb",
-            "power" => "Power",
-            "pgpe" => "Pgpe",
-            "more" => "More",
-            other => panic!("unknown method {other}"),
-        };
-        let paper = !["Cmaes", "Pibb", "Power", "Pgpe", "More"].contains(&method);
-        let row = if paper && r[6].is_empty() {
-            format!(
-                "    tuned(\n        PolicyKind::Dmp,\n        TaskKind::Reach,\n        EstimatorKind::{method},\n        {},\n        {step},\n    ),",
-                r[3]
-            )
+        let batch = if r[6].is_empty() {
+            "None".into()
         } else {
-            let kind = if paper {
-                format!("MethodKind::Paper(EstimatorKind::{method})")
-            } else {
-                format!("MethodKind::{method}")
-            };
-            let step = if step.is_empty() {
-                "None".into()
-            } else {
-                format!("Some({step})")
-            };
-            let batch = if r[6].is_empty() {
-                "None".into()
-            } else {
-                format!("Some({})", r[6])
-            };
-            format!(
-                "    tuned_with(\n        PolicyKind::Dmp,\n        TaskKind::Reach,\n        {kind},\n        {},\n        {step},\n        {batch},\n    ),",
-                r[3]
-            )
+            format!("Some({})", r[6])
         };
+        let row = format!(
+            "    row(Dmp, Reach, \"{}\", {}, {step}, {batch}),",
+            r[2], r[3]
+        );
         assert!(tuning.contains(&row), "{row} not in {tuning}");
     }
     // No staging directory or temporary file is left.

@@ -1,74 +1,91 @@
-//! The tuned defaults of every method (the paper's five and the
-//! parameter-space cmaes, pibb, power, pgpe, more) on the four 1-DOF benchmarks:
-//! exploration σ (σ0), update rule and M chosen by `motorskill compare`'s
-//! grid search at the defaults (BENCHMARKS.md §1), as a typed table that
-//! `learn`, `compare` and library users share, and the method each row
-//! builds ([`tuned_method`]).
+//! The tuned defaults of every method of the catalog
+//! ([`motorskill_estimators::learn::CATALOG`]) as data: on the four 1-DOF
+//! benchmarks the exploration σ (σ0), update rule and M chosen by
+//! `motorskill compare`'s grid search at the defaults (BENCHMARKS.md §1),
+//! and on the T-ball the defaults of `motorskill tball` (BENCHMARKS.md §2).
+//! `learn`, `compare`, `tball` and library users share them; each row is a
+//! [`MethodParams`] that builds its method
+//! ([`MethodParams::build`]).
 //!
-//! The table is generated: `motorskill compare --out DIR` writes
+//! The benchmark table is generated: `motorskill compare --out DIR` writes
 //! `DIR/tuning.rs` in this format (10 tuning seeds from 1000, 1000 rollouts
-//! each); copy its `TUNED` table here.
+//! each); copy its `TUNED` rows here.
 
-use motorskill_estimators::learn::cmaes::Cmaes;
-use motorskill_estimators::learn::more::More;
-use motorskill_estimators::learn::pgpe::Pgpe;
-use motorskill_estimators::learn::pibb::Pibb;
-use motorskill_estimators::learn::power::Power;
-use motorskill_estimators::learn::{FdMethod, Method, MethodKind, PolicyGradient};
-use motorskill_estimators::{
-    Enac, EnacTv, EstimatorKind, Gpomdp, GradientEstimator, Reinforce, StepRule,
-};
-use motorskill_primitives::exploration::Exploration;
+use motorskill_estimators::StepRule;
+pub use motorskill_estimators::learn::DEFAULT_BATCH;
+use motorskill_estimators::learn::{MethodKind, MethodOptions, MethodParams, Opt, SnrStep};
 
-use crate::benchmark::{PolicyKind, TaskKind};
+use crate::benchmark::PolicyKind::{self, Dmp, Spline};
+use crate::benchmark::TaskKind::{self, Reach, Via};
 
-/// Rollouts per update M of every method by default.
-pub const DEFAULT_BATCH: usize = 15;
-
-/// One tuned configuration: a method on a (policy, task).
+/// One tuned configuration: a method's parameters on a (policy, task).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tuned {
     /// Movement representation.
     pub policy: PolicyKind,
     /// Task.
     pub task: TaskKind,
-    /// Method.
-    pub method: MethodKind,
-    /// Exploration: σ on the accelerations for the paper's methods (unused
-    /// by `fd`, which perturbs θ), the initial σ0 of the parameter
-    /// perturbations for the parameter-space methods.
-    pub sigma: f64,
-    /// Update rule and its size (α or ε); `None` for the methods without one
-    /// (cmaes, pibb, power).
-    pub step: Option<StepRule>,
-    /// Rollouts per update M, or `None` for the method's default
-    /// ([`DEFAULT_BATCH`] for the paper's methods).
-    pub batch: Option<usize>,
+    /// The method and its tuned σ, step rule and M (`None`: the method's
+    /// default, [`DEFAULT_BATCH`] for the paper's methods).
+    pub params: MethodParams,
 }
 
-/// A row of one of the paper's estimators at M = [`DEFAULT_BATCH`].
-const fn tuned(
-    policy: PolicyKind,
-    task: TaskKind,
-    estimator: EstimatorKind,
-    sigma: f64,
-    step: StepRule,
-) -> Tuned {
-    Tuned {
-        policy,
-        task,
-        method: MethodKind::Paper(estimator),
-        sigma,
-        step: Some(step),
-        batch: None,
+impl Tuned {
+    /// The row's parameters with the defaults the row leaves open filled
+    /// in: the catalog's M and fd's δ of [`default_fd_delta`]. This is what
+    /// `learn` runs at its defaults.
+    ///
+    /// # Example
+    /// ```
+    /// use motorskill_estimators::EstimatorKind;
+    /// use motorskill_sim::benchmark::{PolicyKind, TaskKind};
+    /// use motorskill_sim::tuned::lookup;
+    ///
+    /// let row = lookup(PolicyKind::Dmp, TaskKind::Reach, EstimatorKind::Enac).unwrap();
+    /// let method = row.params().build()?;
+    /// assert_eq!(method.name(), "enac");
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    #[must_use]
+    pub fn params(&self) -> MethodParams {
+        let mut p = self.params;
+        if p.method.takes(Opt::FdDelta) && p.options.fd_delta.is_none() {
+            p.options.fd_delta = Some(default_fd_delta(self.policy));
+        }
+        p.batch = p.batch.or(p.info().default_batch);
+        p
     }
 }
 
-/// A row of any method.
-const fn tuned_with(
+/// A fixed learning rate α.
+const fn alpha(alpha: f64) -> Option<StepRule> {
+    Some(StepRule::Fixed { alpha })
+}
+
+/// A KL bound ε (Eq. 35).
+const fn epsilon(epsilon: f64) -> Option<StepRule> {
+    Some(StepRule::NaturalKl { epsilon })
+}
+
+/// The parameters of the method named `method` (a catalog name: an unknown
+/// one does not compile).
+const fn params(
+    method: &str,
+    sigma: f64,
+    step: Option<StepRule>,
+    batch: Option<usize>,
+) -> MethodParams {
+    let mut p = MethodParams::new(MethodKind::named(method), sigma);
+    p.step = step;
+    p.batch = batch;
+    p
+}
+
+/// A row of the benchmark table.
+const fn row(
     policy: PolicyKind,
     task: TaskKind,
-    method: MethodKind,
+    method: &str,
     sigma: f64,
     step: Option<StepRule>,
     batch: Option<usize>,
@@ -76,318 +93,53 @@ const fn tuned_with(
     Tuned {
         policy,
         task,
-        method,
-        sigma,
-        step,
-        batch,
+        params: params(method, sigma, step, batch),
     }
 }
 
 /// The tuned table: every method on every (policy, task).
+#[rustfmt::skip]
 pub const TUNED: &[Tuned] = &[
-    tuned(
-        PolicyKind::Dmp,
-        TaskKind::Reach,
-        EstimatorKind::Fd,
-        1.0,
-        StepRule::Fixed { alpha: 0.3 },
-    ),
-    tuned(
-        PolicyKind::Dmp,
-        TaskKind::Reach,
-        EstimatorKind::Reinforce,
-        0.1,
-        StepRule::Fixed { alpha: 0.1 },
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Reach,
-        MethodKind::Paper(EstimatorKind::Gpomdp),
-        0.1,
-        Some(StepRule::Fixed { alpha: 0.1 }),
-        Some(30),
-    ),
-    tuned(
-        PolicyKind::Dmp,
-        TaskKind::Reach,
-        EstimatorKind::Enac,
-        0.3,
-        StepRule::Fixed { alpha: 1.0 },
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Reach,
-        MethodKind::Paper(EstimatorKind::EnacTv),
-        1.0,
-        Some(StepRule::NaturalKl { epsilon: 10.0 }),
-        Some(30),
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Reach,
-        MethodKind::Cmaes,
-        30.0,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Reach,
-        MethodKind::Pibb,
-        10.0,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Reach,
-        MethodKind::Power,
-        0.1,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Reach,
-        MethodKind::Pgpe,
-        30.0,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Reach,
-        MethodKind::More,
-        10.0,
-        None,
-        None,
-    ),
-    tuned(
-        PolicyKind::Dmp,
-        TaskKind::Via,
-        EstimatorKind::Fd,
-        1.0,
-        StepRule::Fixed { alpha: 0.1 },
-    ),
-    tuned(
-        PolicyKind::Dmp,
-        TaskKind::Via,
-        EstimatorKind::Reinforce,
-        0.3,
-        StepRule::Fixed { alpha: 0.1 },
-    ),
-    tuned(
-        PolicyKind::Dmp,
-        TaskKind::Via,
-        EstimatorKind::Gpomdp,
-        0.1,
-        StepRule::Fixed { alpha: 0.1 },
-    ),
-    tuned(
-        PolicyKind::Dmp,
-        TaskKind::Via,
-        EstimatorKind::Enac,
-        0.1,
-        StepRule::Fixed { alpha: 10.0 },
-    ),
-    tuned(
-        PolicyKind::Dmp,
-        TaskKind::Via,
-        EstimatorKind::EnacTv,
-        0.1,
-        StepRule::NaturalKl { epsilon: 1000.0 },
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Via,
-        MethodKind::Cmaes,
-        3.0,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Via,
-        MethodKind::Pibb,
-        3.0,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Via,
-        MethodKind::Power,
-        0.0001,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Via,
-        MethodKind::Pgpe,
-        1.0,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Dmp,
-        TaskKind::Via,
-        MethodKind::More,
-        3.0,
-        None,
-        None,
-    ),
-    tuned(
-        PolicyKind::Spline,
-        TaskKind::Reach,
-        EstimatorKind::Fd,
-        1.0,
-        StepRule::Fixed { alpha: 3e-5 },
-    ),
-    tuned(
-        PolicyKind::Spline,
-        TaskKind::Reach,
-        EstimatorKind::Reinforce,
-        0.1,
-        StepRule::Fixed { alpha: 3e-6 },
-    ),
-    tuned_with(
-        PolicyKind::Spline,
-        TaskKind::Reach,
-        MethodKind::Paper(EstimatorKind::Gpomdp),
-        0.1,
-        Some(StepRule::Fixed { alpha: 1e-5 }),
-        Some(60),
-    ),
-    tuned(
-        PolicyKind::Spline,
-        TaskKind::Reach,
-        EstimatorKind::Enac,
-        0.1,
-        StepRule::NaturalKl { epsilon: 300.0 },
-    ),
-    tuned(
-        PolicyKind::Spline,
-        TaskKind::Reach,
-        EstimatorKind::EnacTv,
-        0.1,
-        StepRule::NaturalKl { epsilon: 3000.0 },
-    ),
-    tuned_with(
-        PolicyKind::Spline,
-        TaskKind::Reach,
-        MethodKind::Cmaes,
-        0.03,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Spline,
-        TaskKind::Reach,
-        MethodKind::Pibb,
-        0.1,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Spline,
-        TaskKind::Reach,
-        MethodKind::Power,
-        0.003,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Spline,
-        TaskKind::Reach,
-        MethodKind::Pgpe,
-        0.1,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Spline,
-        TaskKind::Reach,
-        MethodKind::More,
-        0.3,
-        None,
-        None,
-    ),
-    tuned(
-        PolicyKind::Spline,
-        TaskKind::Via,
-        EstimatorKind::Fd,
-        1.0,
-        StepRule::Fixed { alpha: 3e-7 },
-    ),
-    tuned(
-        PolicyKind::Spline,
-        TaskKind::Via,
-        EstimatorKind::Reinforce,
-        0.3,
-        StepRule::Fixed { alpha: 1e-7 },
-    ),
-    tuned(
-        PolicyKind::Spline,
-        TaskKind::Via,
-        EstimatorKind::Gpomdp,
-        0.1,
-        StepRule::Fixed { alpha: 1e-7 },
-    ),
-    tuned(
-        PolicyKind::Spline,
-        TaskKind::Via,
-        EstimatorKind::Enac,
-        0.1,
-        StepRule::Fixed { alpha: 30.0 },
-    ),
-    tuned(
-        PolicyKind::Spline,
-        TaskKind::Via,
-        EstimatorKind::EnacTv,
-        0.1,
-        StepRule::NaturalKl { epsilon: 10000.0 },
-    ),
-    tuned_with(
-        PolicyKind::Spline,
-        TaskKind::Via,
-        MethodKind::Cmaes,
-        0.03,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Spline,
-        TaskKind::Via,
-        MethodKind::Pibb,
-        0.1,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Spline,
-        TaskKind::Via,
-        MethodKind::Power,
-        0.01,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Spline,
-        TaskKind::Via,
-        MethodKind::Pgpe,
-        0.1,
-        None,
-        None,
-    ),
-    tuned_with(
-        PolicyKind::Spline,
-        TaskKind::Via,
-        MethodKind::More,
-        0.03,
-        None,
-        None,
-    ),
+    row(Dmp, Reach, "fd", 1.0, alpha(0.3), None),
+    row(Dmp, Reach, "reinforce", 0.1, alpha(0.1), None),
+    row(Dmp, Reach, "gpomdp", 0.1, alpha(0.1), Some(30)),
+    row(Dmp, Reach, "enac", 0.3, alpha(1.0), None),
+    row(Dmp, Reach, "enac-tv", 1.0, epsilon(10.0), Some(30)),
+    row(Dmp, Reach, "cmaes", 30.0, None, None),
+    row(Dmp, Reach, "pibb", 10.0, None, None),
+    row(Dmp, Reach, "power", 0.1, None, None),
+    row(Dmp, Reach, "pgpe", 30.0, None, None),
+    row(Dmp, Reach, "more", 10.0, None, None),
+    row(Dmp, Via, "fd", 1.0, alpha(0.1), None),
+    row(Dmp, Via, "reinforce", 0.3, alpha(0.1), None),
+    row(Dmp, Via, "gpomdp", 0.1, alpha(0.1), None),
+    row(Dmp, Via, "enac", 0.1, alpha(10.0), None),
+    row(Dmp, Via, "enac-tv", 0.1, epsilon(1000.0), None),
+    row(Dmp, Via, "cmaes", 3.0, None, None),
+    row(Dmp, Via, "pibb", 3.0, None, None),
+    row(Dmp, Via, "power", 0.0001, None, None),
+    row(Dmp, Via, "pgpe", 1.0, None, None),
+    row(Dmp, Via, "more", 3.0, None, None),
+    row(Spline, Reach, "fd", 1.0, alpha(3e-5), None),
+    row(Spline, Reach, "reinforce", 0.1, alpha(3e-6), None),
+    row(Spline, Reach, "gpomdp", 0.1, alpha(1e-5), Some(60)),
+    row(Spline, Reach, "enac", 0.1, epsilon(300.0), None),
+    row(Spline, Reach, "enac-tv", 0.1, epsilon(3000.0), None),
+    row(Spline, Reach, "cmaes", 0.03, None, None),
+    row(Spline, Reach, "pibb", 0.1, None, None),
+    row(Spline, Reach, "power", 0.003, None, None),
+    row(Spline, Reach, "pgpe", 0.1, None, None),
+    row(Spline, Reach, "more", 0.3, None, None),
+    row(Spline, Via, "fd", 1.0, alpha(3e-7), None),
+    row(Spline, Via, "reinforce", 0.3, alpha(1e-7), None),
+    row(Spline, Via, "gpomdp", 0.1, alpha(1e-7), None),
+    row(Spline, Via, "enac", 0.1, alpha(30.0), None),
+    row(Spline, Via, "enac-tv", 0.1, epsilon(10000.0), None),
+    row(Spline, Via, "cmaes", 0.03, None, None),
+    row(Spline, Via, "pibb", 0.1, None, None),
+    row(Spline, Via, "power", 0.01, None, None),
+    row(Spline, Via, "pgpe", 0.1, None, None),
+    row(Spline, Via, "more", 0.03, None, None),
 ];
 
 /// The tuned row of a method on a (policy, task).
@@ -400,7 +152,7 @@ pub fn lookup(
     let method = method.into();
     TUNED
         .iter()
-        .find(|t| t.policy == policy && t.task == task && t.method == method)
+        .find(|t| t.policy == policy && t.task == task && t.params.method == method)
 }
 
 /// Default perturbation size δ of `fd` per representation (DMP weights are
@@ -413,137 +165,46 @@ pub fn default_fd_delta(policy: PolicyKind) -> f64 {
     }
 }
 
-/// The method of a tuned row: `fd` as [`FdMethod`] (δ of
-/// [`default_fd_delta`], α of the row), the paper's other estimators as
-/// [`PolicyGradient`] with their estimator's default options, both with
-/// M = [`DEFAULT_BATCH`] unless the row sets M; the parameter-space methods
-/// as [`parameter_space_method`].
-///
-/// # Example
-/// ```
-/// use motorskill_estimators::EstimatorKind;
-/// use motorskill_sim::benchmark::{PolicyKind, TaskKind};
-/// use motorskill_sim::tuned::{lookup, tuned_method};
-///
-/// let row = lookup(PolicyKind::Dmp, TaskKind::Reach, EstimatorKind::Enac).unwrap();
-/// let method = tuned_method(row)?;
-/// assert_eq!(method.name(), "enac");
-/// # Ok::<(), Box<dyn std::error::Error + Send + Sync>>(())
-/// ```
-pub fn tuned_method(row: &Tuned) -> Result<Box<dyn Method>, BuildError> {
-    let batch = row.batch.unwrap_or(DEFAULT_BATCH);
-    let step = row.step.unwrap_or(StepRule::Fixed { alpha: 0.0 });
-    let pg = |e: Box<dyn GradientEstimator + Send + Sync>| -> Result<Box<dyn Method>, BuildError> {
-        Ok(Box::new(
-            PolicyGradient::new(e, Exploration::white(row.sigma)?)
-                .rollouts(batch)
-                .step(step),
-        ))
-    };
-    match row.method {
-        MethodKind::Paper(EstimatorKind::Fd) => {
-            let alpha = match step {
-                StepRule::Fixed { alpha } => alpha,
-                StepRule::NaturalKl { epsilon } => epsilon,
-            };
-            Ok(Box::new(
-                FdMethod::new()
-                    .rollouts(batch)
-                    .delta(default_fd_delta(row.policy))
-                    .alpha(alpha),
-            ))
-        }
-        MethodKind::Paper(EstimatorKind::Reinforce) => pg(Box::new(Reinforce::new())),
-        MethodKind::Paper(EstimatorKind::Gpomdp) => pg(Box::new(Gpomdp::new())),
-        MethodKind::Paper(EstimatorKind::Enac) => pg(Box::new(Enac::new())),
-        MethodKind::Paper(EstimatorKind::EnacTv) => pg(Box::new(EnacTv::new())),
-        kind => parameter_space_method(kind, row.sigma, row.batch, row.step),
-    }
-}
+/// The defaults of every method on the T-ball (`motorskill tball
+/// --method M`, the 70 DMP weights of the arm; BENCHMARKS.md §2), chosen
+/// from a few `--seeds 10` runs of 300 rollouts. σ is in rad/s²: on the
+/// accelerations for the action-space methods, which keep the paper's
+/// σ = 10 of eNAC; of the perturbations in the per-DOF scaled coordinates
+/// for the parameter-space methods (CMA-ES, PoWER, PGPE and MORE, not
+/// tuned, start at σ0 = 5, PI^BB at 2); fd perturbs by δ = σ = 20. Steps:
+/// eNAC's KL bound ε = 0.5 for enac and enac-tv, enac's shrunk by each
+/// DOF's signal-to-noise ratio (James–Stein, [`SnrStep`]); α = 3e-3 for
+/// REINFORCE and G(PO)MDP and α = 0.1 for fd (the best of a few seed-0 runs
+/// of 150–300 rollouts; smaller rates do not leave the imitation's miss);
+/// PGPE its own α = 1. The action-space methods take M = 15; fd K + 1,
+/// the others their own default.
+#[rustfmt::skip]
+pub const TBALL: &[MethodParams] = &[
+    params("fd", 20.0, alpha(0.1), None),
+    params("reinforce", 10.0, alpha(3e-3), Some(15)),
+    params("gpomdp", 10.0, alpha(3e-3), Some(15)),
+    params("enac", 10.0, epsilon(0.5), Some(15)).with_options(MethodOptions {
+        snr_step: Some(SnrStep::JamesStein),
+        ..MethodOptions::NONE
+    }),
+    params("enac-tv", 10.0, epsilon(0.5), Some(15)),
+    params("cmaes", 5.0, None, None),
+    params("pibb", 2.0, None, None),
+    params("power", 5.0, None, None),
+    params("pgpe", 5.0, alpha(1.0), None),
+    params("more", 5.0, None, None),
+];
 
-/// An error building a method from a row or from settings.
-pub type BuildError = Box<dyn std::error::Error + Send + Sync>;
-
-/// A parameter-space method (cmaes, pibb, power, pgpe, more) with initial
-/// exploration σ0, `batch` samples per update (`None`: the method's
-/// default) and, for pgpe, its step rule (a fixed learning rate; `None`:
-/// its default).
-pub fn parameter_space_method(
-    kind: MethodKind,
-    sigma0: f64,
-    batch: Option<usize>,
-    step: Option<StepRule>,
-) -> Result<Box<dyn Method>, BuildError> {
-    let no_step = |name: &str| -> Result<(), BuildError> {
-        match step {
-            None => Ok(()),
-            Some(_) => Err(format!(
-                "invalid option step: {name} takes no step rule or step size (only --sigma, the initial exploration σ0, and --batch)"
-            )
-            .into()),
-        }
-    };
-    Ok(match kind {
-        MethodKind::Cmaes => {
-            no_step("cmaes")?;
-            let mut m = Cmaes::new(sigma0);
-            if let Some(n) = batch {
-                m = m.population(n);
-            }
-            Box::new(m)
-        }
-        MethodKind::Pibb => {
-            no_step("pibb")?;
-            let mut m = Pibb::new(sigma0);
-            if let Some(n) = batch {
-                m = m.population(n);
-            }
-            Box::new(m)
-        }
-        MethodKind::Power => {
-            no_step("power")?;
-            let mut m = Power::new(sigma0);
-            if let Some(n) = batch {
-                m = m.rollouts(n);
-            }
-            Box::new(m)
-        }
-        MethodKind::Pgpe => {
-            let mut m = Pgpe::new(sigma0);
-            if let Some(n) = batch {
-                m = m.rollouts(n);
-            }
-            match step {
-                None => {}
-                Some(StepRule::Fixed { alpha }) => m = m.step(alpha),
-                Some(StepRule::NaturalKl { .. }) => {
-                    return Err(
-                        "invalid option step: pgpe takes a fixed learning rate, not a KL bound"
-                            .into(),
-                    );
-                }
-            }
-            Box::new(m)
-        }
-        MethodKind::More => {
-            no_step("more")?;
-            let mut m = More::new(sigma0);
-            if let Some(n) = batch {
-                m = m.population(n);
-            }
-            Box::new(m)
-        }
-        MethodKind::Paper(e) => {
-            return Err(
-                format!("{e} is one of the paper's methods, not a parameter-space one").into(),
-            );
-        }
-    })
+/// The T-ball defaults of a method ([`TBALL`]).
+#[must_use]
+pub fn tball_defaults(method: MethodKind) -> Option<&'static MethodParams> {
+    TBALL.iter().find(|p| p.method == method)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use motorskill_estimators::learn::{StepKind, Tune};
 
     #[test]
     fn the_table_covers_every_default_configuration_once() {
@@ -552,23 +213,32 @@ mod tests {
                 for e in MethodKind::ALL {
                     let rows: Vec<_> = TUNED
                         .iter()
-                        .filter(|t| t.policy == policy && t.task == task && t.method == e)
+                        .filter(|t| t.policy == policy && t.task == task && t.params.method == e)
                         .collect();
                     assert_eq!(rows.len(), 1, "{policy:?} {task:?} {e}");
-                    let t = rows[0];
+                    let t = rows[0].params();
                     assert!(t.sigma > 0.0);
-                    assert!(
-                        e.estimator().is_some_and(EstimatorKind::is_natural)
-                            || matches!(t.step, None | Some(StepRule::Fixed { .. })),
-                        "{e} has a KL step"
-                    );
+                    t.check().unwrap();
                     assert_eq!(
                         t.step.is_some(),
-                        e.is_paper(),
-                        "{e}: a tuned step rule exactly for the paper's methods"
+                        e.info().tune != Tune::Sigma0,
+                        "{e}: a tuned step rule exactly for the methods whose step compare tunes"
                     );
-                    assert_eq!(tuned_method(t).unwrap().name(), e.name());
+                    assert_eq!(t.build().unwrap().name(), e.name());
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn the_tball_table_has_one_checked_row_per_method() {
+        for e in MethodKind::ALL {
+            let p = tball_defaults(e).unwrap();
+            assert_eq!(TBALL.iter().filter(|t| t.method == e).count(), 1);
+            p.check().unwrap();
+            assert_eq!(p.build().unwrap().name(), e.name());
+            if p.step_kind() == Some(StepKind::Kl) {
+                assert!(e.info().steps.contains(&StepKind::Kl));
             }
         }
     }

@@ -33,9 +33,10 @@ fn enac(shrinkage: Option<f64>) -> PolicyGradient<Enac> {
         MethodKind::Paper(EstimatorKind::Enac),
     )
     .unwrap();
-    let m = PolicyGradient::new(Enac::new(), Exploration::white(row.sigma).unwrap())
-        .rollouts(row.batch.unwrap_or(DEFAULT_BATCH))
-        .step(row.step.unwrap());
+    let p = row.params;
+    let m = PolicyGradient::new(Enac::new(), Exploration::white(p.sigma).unwrap())
+        .rollouts(p.batch.unwrap_or(DEFAULT_BATCH))
+        .step(p.step.unwrap());
     match shrinkage {
         Some(lambda) => m.fisher_shrinkage(FisherShrinkage { lambda }),
         None => m,

@@ -7,10 +7,10 @@
 use std::ops::ControlFlow;
 
 use motorskill_estimators::learn::cmaes::Cmaes;
-use motorskill_estimators::learn::{IterationInfo, LearnConfig, Method, MethodKind, learn};
+use motorskill_estimators::learn::{IterationInfo, LearnConfig, Method, MethodKind, Tune, learn};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
-use motorskill_sim::tuned::{lookup, tuned_method};
+use motorskill_sim::tuned::lookup;
 
 const BENCHMARKS: [(PolicyKind, TaskKind); 4] = [
     (PolicyKind::Dmp, TaskKind::Reach),
@@ -83,7 +83,7 @@ fn parameter_space_methods_against_tuned_cmaes() {
         let t = task(policy, kind);
         let run = |m: MethodKind| {
             let row = lookup(policy, kind, m).unwrap();
-            medians(|s| rollouts_to_gaps(&t, tuned_method(row).unwrap().as_mut(), s))
+            medians(|s| rollouts_to_gaps(&t, row.params().build().unwrap().as_mut(), s))
         };
         let cmaes = run(MethodKind::Cmaes);
         let others: Vec<(f64, f64)> = [
@@ -129,7 +129,10 @@ fn parameter_space_methods_against_tuned_cmaes() {
 #[test]
 fn parameter_space_methods_do_not_depend_on_the_thread_count() {
     let t = task(PolicyKind::Spline, TaskKind::Via);
-    for m in MethodKind::PARAMETER_SPACE {
+    for m in MethodKind::ALL
+        .into_iter()
+        .filter(|m| m.info().tune == Tune::Sigma0)
+    {
         let row = lookup(PolicyKind::Spline, TaskKind::Via, m).unwrap();
         let config = LearnConfig::default().budget(400).seed(3);
         let run = |threads: usize| {
@@ -138,7 +141,7 @@ fn parameter_space_methods_do_not_depend_on_the_thread_count() {
                 .build()
                 .unwrap();
             pool.install(|| {
-                learn(&t, tuned_method(row).unwrap().as_mut(), &config, &mut []).unwrap()
+                learn(&t, row.params().build().unwrap().as_mut(), &config, &mut []).unwrap()
             })
         };
         let (a, b) = (run(1), run(3));

@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+pub use motorskill_estimators::learn::StepKind;
 use motorskill_estimators::learn::{LearnConfig, MethodKind, Problem, Task};
 use motorskill_primitives::rollout::NoiseSharing;
 use motorskill_sim::tball::{ARM7_URDF, ArmDynamicsKind, TballConfig, TballSim};
@@ -19,8 +20,7 @@ use motorskill_sim::tball_task::{JointScales, TballNoise, TballTask};
 use crate::experiment::tball::{
     SeedReport, run_seed, seed_curves, write_curves, write_swing_scenes,
 };
-use crate::experiment::tball_method::StepShrink;
-use crate::experiment::tball_methods::{MethodOptions, build, dof_weight_scales, resolve};
+use crate::experiment::tball_methods::{MethodFlags, build, dof_weight_scales, resolve};
 use crate::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_count, check_range,
     check_threads,
@@ -28,7 +28,7 @@ use crate::limits::{
 use crate::log::RunLog;
 use crate::observers::interrupt_flag;
 use crate::output::check_writable;
-use crate::settings::{StepKind, parse_method};
+use crate::settings::{MethodParser, step_parser};
 use crate::signals::Interrupted;
 use crate::util::init_threads;
 
@@ -38,33 +38,35 @@ pub struct TballArgs {
     /// Learning rollouts (trials) after imitation.
     #[arg(long, default_value_t = 300, allow_negative_numbers = true)]
     pub rollouts: usize,
-    /// Learning method: the paper's fd, reinforce, gpomdp, enac, enac-tv or
-    /// the parameter-space cmaes, pibb, power, pgpe, more (these explore the DMP
-    /// weights in per-DOF scaled coordinates; see
-    /// `experiment::tball_methods`) [default: pibb, which beats the paper's
-    /// enac here: BENCHMARKS.md §2].
-    #[arg(long, value_parser = parse_method, value_name = "METHOD")]
+    /// Learning method, one of the catalog's (listed with `--help`; those
+    /// that explore in parameter space perturb the DMP weights in per-DOF
+    /// scaled coordinates, see `experiment::tball_methods`) [default: pibb,
+    /// which beats the paper's enac here: BENCHMARKS.md §2].
+    #[arg(long, value_parser = MethodParser, value_name = "METHOD")]
     pub method: Option<MethodKind>,
     /// Rollouts per update (eNAC at least 11: one block of 10 weights + J0;
-    /// cmaes and pibb the population, power the new rollouts per update)
-    /// [default: 15; fd K + 1; cmaes, pibb, power, pgpe their own].
+    /// the population or samples per update of the parameter-space methods)
+    /// [default: 15 for the action-space methods; fd K + 1; the others their
+    /// own].
     #[arg(long, allow_negative_numbers = true)]
     pub batch: Option<usize>,
     /// Exploration: σ on the joint accelerations (rad/s², one shared draw
     /// for all joints) for the action-space methods; the initial σ0 of the
     /// weight perturbations, in rad/s² RMS of the accelerations they cause,
-    /// for cmaes, pibb, power, pgpe; the perturbation size δ (same units) for
-    /// fd [default: 10; fd 20; cmaes, power, pgpe, more 5; pibb 2].
+    /// for the parameter-space methods; the perturbation size δ (same units)
+    /// for fd [default: the T-ball table, motorskill_sim::tuned::TBALL: 10
+    /// for the action-space methods; fd 20; pibb 2; the others 5].
     #[arg(long, allow_negative_numbers = true)]
     pub sigma: Option<f64>,
     /// Update rule: kl (½ΔθᵀFΔθ = ε, Eq. 35; enac, enac-tv) or fixed
     /// (θ ← θ + αw, Table 5; fd, reinforce, gpomdp, pgpe too) [default: kl
     /// for enac and enac-tv, fixed for the others that take one].
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = step_parser())]
     pub step: Option<StepKind>,
-    /// enac with --step kl: how the KL step shrinks with the estimate's
-    /// noise: snr (each DOF's step times (1 − 1/z)₊, z its regression's F
-    /// statistic) or none (the plain step of Eq. 35) [default: snr].
+    /// enac, enac-tv: how the step shrinks with the estimate's noise: snr
+    /// (each DOF's step times (1 − 1/z)₊, z its regression's F statistic) or
+    /// none (the plain step of Eq. 35) [default: snr for enac with its KL
+    /// step, else none].
     #[arg(long, value_enum)]
     pub step_shrink: Option<StepShrink>,
     /// Action-space methods: exploration noise across the joints: shared
@@ -77,8 +79,8 @@ pub struct TballArgs {
     /// mean) [default: equal].
     #[arg(long, value_enum)]
     pub joint_scales: Option<ScalesArg>,
-    /// enac with --step kl: double the batch after an update whose median
-    /// statistic z is below this (0 = never) [default: 0].
+    /// enac, enac-tv: double the batch after an update whose median
+    /// statistic z over the DOFs is below this (0 = never) [default: 0].
     #[arg(long, allow_negative_numbers = true)]
     pub grow_below: Option<f64>,
     /// enac with --grow-below: largest batch [default: 60].
@@ -126,6 +128,16 @@ pub struct TballArgs {
     /// Print one JSON summary object on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `--step-shrink`: how the step shrinks with the estimate's noise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StepShrink {
+    /// The plain step (every KL step moves by ε).
+    None,
+    /// Each DOF's step times (1 − 1/z)₊ (James–Stein).
+    Snr,
 }
 
 /// `--noise`: how the joints share their exploration draws.
@@ -256,13 +268,13 @@ fn check_counts(args: &TballArgs) -> Result<()> {
 
 fn run_tball(args: &TballArgs) -> Result<()> {
     check_counts(args)?;
-    let resolved = resolve(&MethodOptions {
+    let resolved = resolve(&MethodFlags {
         method: args.method,
         batch: args.batch,
         sigma: args.sigma,
         step: args.step,
         step_size: args.step_size,
-        step_shrink: args.step_shrink,
+        snr_step: args.step_shrink.map(|s| s == StepShrink::Snr),
         action_noise: if args.noise.is_some() {
             Some("noise")
         } else if args.joint_scales.is_some() {
@@ -295,14 +307,14 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     // coordinates (experiment::tball_methods).
     let blocks = task.blocks().unwrap_or_else(|| vec![task.num_params()]);
     let scales = dof_weight_scales(&task);
-    let make_method = || build(&resolved, &blocks, &scales, task.num_params());
+    let make_method = || build(&resolved, &blocks, &scales);
     // One batch of the largest M at a time (its rollouts run in parallel).
     check_batch_memory(
         "batch",
         resolved
             .batch
             .unwrap_or(task.num_params() + 1)
-            .max(resolved.batch_max.unwrap_or(0)) as u64,
+            .max(resolved.options.batch_growth.map_or(0, |g| g.max)) as u64,
         1,
         task.num_steps(),
         task.num_params(),
@@ -327,7 +339,7 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         "args": args,
         "settings": {
             "rollouts": args.rollouts, "seed": args.seed, "seeds": args.seeds,
-            "method": resolved,
+            "method": resolved.to_json(),
             "noise": args.noise.unwrap_or(NoiseArg::Shared), "joint_scales": args.joint_scales.unwrap_or(ScalesArg::Equal),
             "joint_sigma_scales": task.joint_scales(),
             "urdf": args.urdf.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "bundled robots/arm7.urdf".into()),

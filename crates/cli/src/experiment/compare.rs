@@ -79,14 +79,14 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use motorskill_estimators::learn::{Problem, Task, rollout_rng};
+use motorskill_estimators::learn::{DEFAULT_BATCH, MethodParams, Problem, Task, rollout_rng};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::{Value, json};
 
-pub use super::runs::{Choice, CompareOptions, Config};
+pub use super::runs::{CompareOptions, Config};
 use super::runs::{Outcome, Progress, run_one, run_settings, task_of};
 use super::table::{Row, results_csv, results_md, row_of, tuning_rs};
 use super::tuning::{TUNING_SEED_BASE, Tuned, arms_of, first_points, tune};
@@ -315,7 +315,7 @@ fn validate(opts: &CompareOptions) -> Result<()> {
     if opts.tune_rollouts == Some(0) {
         bail!("invalid --tune-rollouts 0: need a budget of at least one update");
     }
-    let batch = opts.batch.unwrap_or(motorskill_sim::tuned::DEFAULT_BATCH) as u64;
+    let batch = opts.batch.unwrap_or(DEFAULT_BATCH) as u64;
     check_count("batch", batch, 1, MAX_BATCH)?;
     check_count("rollouts", opts.rollouts as u64, 1, MAX_ROLLOUTS)?;
     if let Some(r) = opts.tune_rollouts {
@@ -648,11 +648,9 @@ fn compare_into(
             .map(|c| {
                 let t = tuned(c.policy, c.task, c.method);
                 Tuned {
-                    choice: Choice {
+                    choice: MethodParams {
                         sigma: opts.sigma.unwrap_or(t.sigma),
-                        step: t.step,
-                        step_size: t.step_size,
-                        batch: t.batch,
+                        ..t
                     },
                     score: f64::NAN,
                     tried: Vec::new(),
@@ -724,10 +722,10 @@ fn compare_into(
         .map(|(c, t)| {
             json!({
                 "policy": c.policy, "task": c.task, "method": c.method.name(),
-                "sigma": t.choice.sigma, "step": t.choice.step,
-                "step_size": t.choice.step_size, "batch": t.choice.batch, "score": t.score,
+                "sigma": t.choice.sigma, "step": t.choice.step_kind(),
+                "step_size": t.choice.step_size(), "batch": t.choice.batch, "score": t.score,
                 "grid": t.tried.iter()
-                    .map(|(k, s)| json!([k.sigma, k.step, k.step_size, k.batch, s]))
+                    .map(|(k, s)| json!([k.sigma, k.step_kind(), k.step_size(), k.batch, s]))
                     .collect::<Vec<_>>(),
             })
         })

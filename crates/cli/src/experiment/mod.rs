@@ -9,6 +9,5 @@ pub mod compare;
 pub mod runs;
 pub mod table;
 pub mod tball;
-pub mod tball_method;
 pub mod tball_methods;
 pub mod tuning;

@@ -8,13 +8,15 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use motorskill_estimators::learn::{IterationInfo, LearnError, MethodKind, learn};
+use motorskill_estimators::learn::{
+    IterationInfo, LearnError, MethodKind, MethodParams, Opt, learn,
+};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{PolicyKind, TaskKind};
 
 use crate::constants::DIVERGED_GAP;
 use crate::log::IterationRecord;
-use crate::settings::{LearnSettings, StepKind, parse_method, parse_policy, parse_task};
+use crate::settings::{LearnSettings, MethodParser, parse_policy, parse_task};
 
 /// What to compare and how: the options of `motorskill compare`, declared
 /// once for the command line (clap) and the log's configuration record
@@ -55,11 +57,11 @@ pub struct CompareOptions {
     /// Tasks to compare (comma-separated).
     #[arg(long, value_delimiter = ',', value_parser = parse_task, default_values = ["reach", "via"])]
     pub tasks: Vec<TaskKind>,
-    /// Methods to compare (comma-separated): the paper's fd, reinforce,
-    /// gpomdp, enac, enac-tv (Fig. 4) and the parameter-space cmaes, pibb,
-    /// power, pgpe, more (their own figure).
-    #[arg(long, alias = "estimators", value_delimiter = ',', value_parser = parse_method,
-          default_values = ["fd", "reinforce", "gpomdp", "enac", "enac-tv", "cmaes", "pibb", "power", "pgpe", "more"])]
+    /// Methods to compare (comma-separated): by default every method of the
+    /// catalog, the paper's five (Fig. 4) and the parameter-space methods
+    /// (their own figure).
+    #[arg(long, alias = "estimators", value_delimiter = ',', value_parser = MethodParser,
+          default_values_t = MethodKind::ALL.to_vec())]
     pub methods: Vec<MethodKind>,
     /// Tuning seeds of the step-size grid search (seeds 1000..1000+N); 0
     /// skips the search and uses the built-in tuned table of `learn`.
@@ -114,29 +116,15 @@ impl Outcome {
     }
 }
 
-/// What the search chooses for a configuration.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Choice {
-    /// Exploration σ (σ0 in parameter space).
-    pub sigma: f64,
-    /// Update rule (none for cmaes, pibb, power).
-    pub step: Option<StepKind>,
-    /// α or ε.
-    pub step_size: Option<f64>,
-    /// Rollouts per update M (`None`: the method's default, or `--batch`).
-    pub batch: Option<usize>,
-}
-
 /// Resolved settings of one run.
 pub(super) fn run_settings(
     opts: &CompareOptions,
     cfg: Config,
-    choice: Option<Choice>,
+    choice: Option<MethodParams>,
     seed: u64,
     budget: usize,
 ) -> Result<LearnSettings> {
-    let paper = cfg.method.is_paper();
-    let fd = cfg.method == MethodKind::Paper(motorskill_estimators::EstimatorKind::Fd);
+    let takes = |o: Opt| cfg.method.takes(o);
     let partial = LearnSettings {
         policy: Some(cfg.policy),
         task: Some(cfg.task),
@@ -146,33 +134,20 @@ pub(super) fn run_settings(
         batch: choice
             .and_then(|c| c.batch)
             .or(opts.batch)
-            .or(choice.and(default_batch(cfg.method))),
+            .or(choice.and(cfg.method.info().default_batch)),
         rollouts: Some(budget),
         sigma: choice.map(|c| c.sigma).or(opts.sigma),
-        rho: opts.rho.filter(|_| cfg.method.explores_actions()),
-        step: choice.and_then(|c| c.step),
-        step_size: choice.and_then(|c| c.step_size),
+        rho: opts.rho.filter(|_| takes(Opt::ActionNoise)),
+        step: choice.and_then(|c| c.step_kind()),
+        step_size: choice.and_then(|c| c.step_size()),
         seed: Some(seed),
-        pegasus: paper.then_some(opts.pegasus),
-        fd_delta: opts.fd_delta.filter(|_| fd),
+        pegasus: takes(Opt::Pegasus).then_some(opts.pegasus),
+        fd_delta: opts.fd_delta.filter(|_| takes(Opt::FdDelta)),
         ..LearnSettings::default()
     };
     partial
         .resolve()
         .with_context(|| format!("invalid settings for {}", cfg.name()))
-}
-
-/// The M a method uses when nothing sets it: 15 for the paper's methods,
-/// pgpe's 4 (two symmetric pairs), and `None` (their own default, which no
-/// table changes) for cmaes, pibb and power.
-fn default_batch(method: MethodKind) -> Option<usize> {
-    match method {
-        MethodKind::Paper(_) => Some(motorskill_sim::tuned::DEFAULT_BATCH),
-        MethodKind::Pgpe => {
-            Some(motorskill_estimators::learn::pgpe::Pgpe::new(1.0).rollouts_per_update())
-        }
-        MethodKind::Cmaes | MethodKind::Pibb | MethodKind::Power | MethodKind::More => None,
-    }
 }
 
 /// Runs one learning run, collecting its iteration records. After a

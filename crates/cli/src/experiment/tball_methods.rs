@@ -17,25 +17,17 @@
 //! adapt a full 70 × 70 covariance from it (MORE too), PGPE a diagonal one,
 //! PoWER one global scale (its default).
 
-use anyhow::{Result, bail};
-use motorskill_estimators::learn::cmaes::Cmaes;
-use motorskill_estimators::learn::more::More;
-use motorskill_estimators::learn::pgpe::Pgpe;
-use motorskill_estimators::learn::pibb::Pibb;
-use motorskill_estimators::learn::power::Power;
+use anyhow::Result;
+use motorskill_estimators::EstimatorError;
 use motorskill_estimators::learn::{
-    Batch, FdMethod, InvalidOption, Method, MethodKind, PolicyGradient, Problem, Request, Update,
-};
-use motorskill_estimators::{
-    Enac, EnacTv, EstimatorError, EstimatorKind, Gpomdp, Reinforce, StepRule,
+    Batch, BatchGrowth, InvalidOption, Method, MethodKind, MethodParams, Opt, Problem, Request,
+    SnrStep, Space, StepKind, Trigger, Update,
 };
 use motorskill_primitives::exploration::Exploration;
 use motorskill_primitives::policy::LinearPolicy;
 use motorskill_sim::tball_task::TballTask;
+use motorskill_sim::tuned::tball_defaults;
 use rand_chacha::ChaCha8Rng;
-
-use crate::experiment::tball_method::{Growth, StepShrink, TballEnac};
-use crate::settings::StepKind;
 
 /// The default method of `motorskill tball`: PI^BB (σ0 = 2 rad/s² in the
 /// per-DOF scaled coordinates, population 10, its other defaults).
@@ -50,7 +42,7 @@ use crate::settings::StepKind;
 /// 96 % of its best (issue #14 item 1 asks for 5.0 m, 4.5 m and 90 %); larger
 /// σ0 go further but wander (σ0 = 4: median 11.8 m, final/best ≥ 0.92),
 /// CMA-ES and PGPE wander more (BENCHMARKS.md §2).
-pub const DEFAULT_METHOD: MethodKind = MethodKind::Pibb;
+pub const DEFAULT_METHOD: MethodKind = MethodKind::named("pibb");
 
 /// Per-parameter scales s of the T-ball's θ (DOF after DOF): every weight of
 /// joint j gets 1 / RMS_k ‖B_{j,k}‖, B_{j,k} = ∂q̈_j(k)/∂θ_j the DMP's
@@ -158,10 +150,10 @@ impl<M: Method> Method for ScaledMethod<M> {
     }
 }
 
-/// The options of `tball` that select and shape the method, as given
+/// The flags of `tball` that select and shape the method, as given
 /// (`None`: not on the command line).
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct MethodOptions {
+pub struct MethodFlags {
     /// `--method` ([`DEFAULT_METHOD`] when absent).
     pub method: Option<MethodKind>,
     /// `--batch`.
@@ -172,9 +164,11 @@ pub struct MethodOptions {
     pub step: Option<StepKind>,
     /// `--step-size`.
     pub step_size: Option<f64>,
-    /// `--step-shrink`.
-    pub step_shrink: Option<StepShrink>,
-    /// `--noise` or `--joint-scales` given.
+    /// `--step-shrink`: whether the step shrinks with each DOF's
+    /// signal-to-noise ratio.
+    pub snr_step: Option<bool>,
+    /// The flag of the exploration noise on the actions given
+    /// (`--noise` or `--joint-scales`).
     pub action_noise: Option<&'static str>,
     /// `--grow-below`.
     pub grow_below: Option<f64>,
@@ -182,263 +176,55 @@ pub struct MethodOptions {
     pub batch_max: Option<usize>,
 }
 
-/// The options of one method with every default filled in.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct ResolvedMethod {
-    /// The method.
-    pub method: MethodKind,
-    /// Rollouts per update (cmaes, pibb: the population; power: new
-    /// rollouts per update); `None`: the method's own default.
-    pub batch: Option<usize>,
-    /// σ on the accelerations (action-space methods, rad/s²), σ0 of the
-    /// perturbations in scaled coordinates (parameter-space methods, rad/s²
-    /// RMS), fd's perturbation size δ (same units).
-    pub sigma: f64,
-    /// Update rule and size, for the methods that have one.
-    pub step: Option<StepKind>,
-    /// α or ε.
-    pub step_size: Option<f64>,
-    /// enac with the KL step: how the step shrinks.
-    pub step_shrink: Option<StepShrink>,
-    /// enac with the KL step: batch growth threshold (0 = never).
-    pub grow_below: Option<f64>,
-    /// enac with growth: largest batch.
-    pub batch_max: Option<usize>,
-}
+/// Largest batch of the growing batch when `--batch-max` is not given.
+pub const DEFAULT_BATCH_MAX: usize = 60;
 
-impl ResolvedMethod {
-    /// Rollouts per update as far as fixed by the options (the
-    /// parameter-space methods' own defaults aside).
-    pub fn batch_or(&self, default: usize) -> usize {
-        self.batch.unwrap_or(default)
+/// The method's parameters of the flags over its T-ball defaults
+/// ([`motorskill_sim::tuned::TBALL`]): one-line errors for options the
+/// method does not take (the catalog's rules). The defaults' options belong
+/// to their step rule: another rule (`--step fixed` on enac) drops them.
+pub fn resolve(flags: &MethodFlags) -> Result<MethodParams> {
+    let kind = flags.method.unwrap_or(DEFAULT_METHOD);
+    let defaults = *tball_defaults(kind)
+        .ok_or_else(|| anyhow::anyhow!("{kind} has no defaults on the T-ball"))?;
+    if let Some(flag) = flags.action_noise {
+        kind.refuse_unless_taken(Opt::ActionNoise, flag)?;
     }
-}
-
-/// An option `method` does not take.
-fn not_taken(option: &str, method: MethodKind, takers: &str) -> anyhow::Error {
-    anyhow::anyhow!("invalid option {option}: {method} does not take it on tball (only {takers})")
-}
-
-const ACTION_SPACE: &str = "the action-space methods reinforce, gpomdp, enac, enac-tv";
-
-/// Default σ of each method on the T-ball (rad/s²; see the module docs),
-/// chosen from a few `--seeds 10` runs of 300 rollouts (BENCHMARKS.md §2):
-/// the action-space methods keep the paper's σ = 10 of eNAC; fd perturbs by
-/// δ = 20; CMA-ES, PoWER, PGPE and MORE (not tuned) start at σ0 = 5, PI^BB
-/// at 2.
-pub fn default_sigma(method: MethodKind) -> f64 {
-    match method {
-        MethodKind::Paper(EstimatorKind::Fd) => 20.0,
-        MethodKind::Paper(_) => 10.0,
-        MethodKind::Cmaes => 5.0,
-        MethodKind::Pibb => 2.0,
-        MethodKind::Power => 5.0,
-        MethodKind::Pgpe => 5.0,
-        MethodKind::More => 5.0,
+    let mut p = defaults.override_step(flags.step, flags.step_size)?;
+    if p.step_kind() != defaults.step_kind() {
+        p.options = motorskill_estimators::learn::MethodOptions::NONE;
     }
-}
-
-/// Default step rule and size of each method on the T-ball: eNAC's KL bound
-/// ε = 0.5 for enac and enac-tv; α = 3e-3 for REINFORCE and G(PO)MDP and
-/// α = 0.1 for fd (the best of a few seed-0 runs of 150–300 rollouts;
-/// smaller rates do not leave the imitation's miss); PGPE its own α = 1.
-pub fn default_step(method: MethodKind) -> Option<(StepKind, f64)> {
-    match method {
-        MethodKind::Paper(EstimatorKind::Enac | EstimatorKind::EnacTv) => Some((StepKind::Kl, 0.5)),
-        MethodKind::Paper(EstimatorKind::Reinforce | EstimatorKind::Gpomdp) => {
-            Some((StepKind::Fixed, 3e-3))
-        }
-        MethodKind::Paper(EstimatorKind::Fd) => Some((StepKind::Fixed, 0.1)),
-        MethodKind::Pgpe => Some((StepKind::Fixed, 1.0)),
-        MethodKind::Cmaes | MethodKind::Pibb | MethodKind::Power | MethodKind::More => None,
+    if let Some(on) = flags.snr_step {
+        kind.refuse_unless_taken(Opt::SnrStep, "step-shrink")?;
+        p.options.snr_step = on.then_some(SnrStep::JamesStein);
     }
-}
-
-/// Resolves the method options: errors (one line) for options the method
-/// does not take, defaults for the rest.
-pub fn resolve(o: &MethodOptions) -> Result<ResolvedMethod> {
-    let kind = o.method.unwrap_or(DEFAULT_METHOD);
-    let enac = kind == MethodKind::Paper(EstimatorKind::Enac);
-    if let Some(flag) = o.action_noise
-        && !kind.explores_actions()
-    {
-        return Err(not_taken(flag, kind, ACTION_SPACE));
+    if flags.batch_max.is_some() {
+        kind.refuse_unless_taken(Opt::BatchGrowth, "batch-max")?;
     }
-    let step_default = default_step(kind);
-    match (step_default, o.step, o.step_size) {
-        (None, Some(_), _) => {
-            return Err(not_taken(
-                "step",
-                kind,
-                "fd, reinforce, gpomdp, enac, enac-tv, pgpe",
-            ));
-        }
-        (None, _, Some(_)) => {
-            return Err(not_taken(
-                "step-size",
-                kind,
-                "fd, reinforce, gpomdp, enac, enac-tv, pgpe",
-            ));
-        }
-        _ => {}
-    }
-    let natural = kind.estimator().is_some_and(|e| e.is_natural());
-    if o.step == Some(StepKind::Kl) && !natural {
-        bail!(
-            "invalid option step kl: {kind} takes only a fixed learning rate (--step fixed); KL-bounded steps are for enac and enac-tv"
-        );
-    }
-    let step = o.step.or(step_default.map(|d| d.0));
-    let step_size = match (step, step_default, o.step_size) {
-        (_, _, Some(x)) => Some(x),
-        (Some(k), Some((dk, dx)), None) if k == dk => Some(dx),
-        (Some(k), _, None) => bail!(
-            "--step {} needs a --step-size for {kind} (the default {} is for --step {})",
-            k.name(),
-            step_default.map_or(f64::NAN, |d| d.1),
-            step_default.map_or("-", |d| d.0.name())
-        ),
-        (None, _, None) => None,
-    };
-    if let Some(x) = step_size
-        && !(x.is_finite() && x > 0.0)
-    {
-        bail!("invalid --step-size {x}: must be finite and > 0");
-    }
-    let tball_enac = enac && step == Some(StepKind::Kl);
-    for (flag, given) in [
-        ("step-shrink", o.step_shrink.is_some()),
-        ("grow-below", o.grow_below.is_some()),
-        ("batch-max", o.batch_max.is_some()),
-    ] {
-        if given && !tball_enac {
-            if enac {
-                bail!(
-                    "invalid option {flag}: it shapes the KL step of enac; --step fixed takes no {flag}"
-                );
-            }
-            return Err(not_taken(flag, kind, "enac (with --step kl)"));
-        }
-    }
-    let sigma = o.sigma.unwrap_or(default_sigma(kind));
-    if !(sigma.is_finite() && sigma > 0.0) {
-        bail!("invalid --sigma {sigma}: must be finite and > 0");
-    }
-    let batch = match o.batch {
-        Some(b) => Some(b),
-        None if kind.is_paper() && kind != MethodKind::Paper(EstimatorKind::Fd) => Some(15),
-        None => None,
-    };
-    Ok(ResolvedMethod {
-        method: kind,
-        batch,
-        sigma,
-        step,
-        step_size,
-        step_shrink: tball_enac.then(|| o.step_shrink.unwrap_or_default()),
-        grow_below: tball_enac.then(|| o.grow_below.unwrap_or(0.0)),
-        batch_max: tball_enac.then(|| o.batch_max.unwrap_or(60)),
-    })
-}
-
-/// Builds the resolved method for `task` (per-DOF `blocks`, `scales` of
-/// [`dof_weight_scales`]).
-pub fn build(
-    r: &ResolvedMethod,
-    blocks: &[usize],
-    scales: &[f64],
-    num_params: usize,
-) -> Result<Box<dyn Method>> {
-    let rule = match (r.step, r.step_size) {
-        (Some(StepKind::Kl), Some(e)) => Some(StepRule::NaturalKl { epsilon: e }),
-        (Some(StepKind::Fixed), Some(a)) => Some(StepRule::Fixed { alpha: a }),
-        _ => None,
-    };
-    let exploration = || Exploration::white(r.sigma).map_err(anyhow::Error::from);
-    let scaled =
-        |m: Box<dyn Method>| -> Box<dyn Method> { Box::new(ScaledMethod::new(m, scales.to_vec())) };
-    let batch = r.batch.unwrap_or(15);
-    Ok(match r.method {
-        MethodKind::Paper(EstimatorKind::Enac) => match rule {
-            Some(StepRule::NaturalKl { epsilon }) => Box::new(
-                TballEnac::new(blocks.to_vec(), exploration()?, batch, epsilon)
-                    .shrink(r.step_shrink.unwrap_or_default())
-                    .growth(r.grow_below.filter(|g| *g > 0.0).map(|threshold| Growth {
-                        threshold,
-                        max: r.batch_max.unwrap_or(60),
-                    })),
-            ),
-            _ => Box::new(
-                PolicyGradient::new(Enac::new().block_diagonal(blocks.to_vec()), exploration()?)
-                    .rollouts(batch)
-                    .step(rule.unwrap_or(StepRule::Fixed { alpha: 0.0 })),
-            ),
-        },
-        MethodKind::Paper(EstimatorKind::EnacTv) => Box::new(
-            PolicyGradient::new(
-                EnacTv::new().block_diagonal(blocks.to_vec()),
-                exploration()?,
+    if let Some(threshold) = flags.grow_below {
+        kind.refuse_unless_taken(Opt::BatchGrowth, "grow-below")?;
+        p.options.batch_growth = (threshold > 0.0).then(|| {
+            BatchGrowth::doubling(
+                Trigger::Snr(threshold),
+                flags.batch_max.unwrap_or(DEFAULT_BATCH_MAX),
             )
-            .rollouts(batch)
-            .step(rule.unwrap_or(StepRule::Fixed { alpha: 0.0 })),
-        ),
-        MethodKind::Paper(EstimatorKind::Reinforce) => Box::new(
-            PolicyGradient::new(Reinforce::new(), exploration()?)
-                .rollouts(batch)
-                .step(rule.unwrap_or(StepRule::Fixed { alpha: 0.0 })),
-        ),
-        MethodKind::Paper(EstimatorKind::Gpomdp) => Box::new(
-            PolicyGradient::new(Gpomdp::new(), exploration()?)
-                .rollouts(batch)
-                .step(rule.unwrap_or(StepRule::Fixed { alpha: 0.0 })),
-        ),
-        MethodKind::Paper(EstimatorKind::Fd) => {
-            let alpha = r.step_size.unwrap_or(0.0);
-            scaled(Box::new(
-                FdMethod::new()
-                    .rollouts(r.batch.unwrap_or(num_params + 1))
-                    .delta(r.sigma)
-                    .alpha(alpha),
-            ))
-        }
-        MethodKind::Cmaes => {
-            let mut m = Cmaes::new(r.sigma);
-            if let Some(n) = r.batch {
-                m = m.population(n);
-            }
-            scaled(Box::new(m))
-        }
-        MethodKind::Pibb => {
-            let mut m = Pibb::new(r.sigma);
-            if let Some(n) = r.batch {
-                m = m.population(n);
-            }
-            scaled(Box::new(m))
-        }
-        MethodKind::Power => {
-            let mut m = Power::new(r.sigma);
-            if let Some(n) = r.batch {
-                m = m.rollouts(n);
-            }
-            scaled(Box::new(m))
-        }
-        MethodKind::More => {
-            let mut m = More::new(r.sigma);
-            if let Some(n) = r.batch {
-                m = m.population(n);
-            }
-            scaled(Box::new(m))
-        }
-        MethodKind::Pgpe => {
-            let mut m = Pgpe::new(r.sigma);
-            if let Some(n) = r.batch {
-                m = m.rollouts(n);
-            }
-            if let Some(a) = r.step_size {
-                m = m.step(a);
-            }
-            scaled(Box::new(m))
-        }
+        });
+    }
+    p.sigma = flags.sigma.unwrap_or(p.sigma);
+    p.batch = flags.batch.or(p.batch);
+    p.check()?;
+    Ok(p)
+}
+
+/// Builds the method of `params` for `task` (per-DOF `blocks`, `scales` of
+/// [`dof_weight_scales`]) through the catalog; the methods that explore in
+/// parameter space run in the scaled coordinates ([`ScaledMethod`]).
+pub fn build(params: &MethodParams, blocks: &[usize], scales: &[f64]) -> Result<Box<dyn Method>> {
+    let method = params.build_with_blocks(Some(blocks))?;
+    Ok(if params.info().space == Space::Parameters {
+        Box::new(ScaledMethod::new(method, scales.to_vec()))
+    } else {
+        method
     })
 }
 

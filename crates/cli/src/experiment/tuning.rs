@@ -4,16 +4,12 @@
 //! two half-decade neighbours of the best decade, scored on the tuning seeds.
 
 use anyhow::Result;
-use motorskill_estimators::EstimatorKind;
-use motorskill_estimators::learn::MethodKind;
+use motorskill_estimators::learn::{MethodKind, MethodParams, StepKind, Tune};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{PolicyKind, TaskKind};
 use rayon::prelude::*;
 
-use super::runs::{
-    Choice, CompareOptions, Config, Outcome, Progress, run_one, run_settings, task_of,
-};
-use crate::settings::{StepKind, step_kinds};
+use super::runs::{CompareOptions, Config, Outcome, Progress, run_one, run_settings, task_of};
 use crate::util::quantile;
 
 /// First tuning seed; evaluation seeds are 0, 1, …, so they never meet.
@@ -28,30 +24,25 @@ const SCORE_FLOOR: f64 = 1e-15;
 /// Decades the grid may be extended by, beyond either edge, in total.
 const MAX_EXTENSIONS: usize = 3;
 
-/// Rollouts per update M tried in the third stage beside the paper's
-/// default M = 15 (2× and 4×).
-pub const BATCH_GRID: [usize; 2] = [30, 60];
-
-/// The M of the third stage for a method: [`BATCH_GRID`] for the paper's
-/// five, 2× and 4× its default of 4 for pgpe; none for cmaes, pibb and power,
-/// whose only tuned setting is σ0.
+/// The M of the third stage for a method: the catalog's
+/// [`batch_grid`](motorskill_estimators::learn::MethodInfo::batch_grid)
+/// (2× and 4× the default M of the paper's five and of pgpe; none for the
+/// methods whose only tuned setting is σ0).
 pub fn batch_grid(method: MethodKind) -> Vec<usize> {
-    match method {
-        MethodKind::Paper(_) => BATCH_GRID.to_vec(),
-        MethodKind::Pgpe => vec![8, 16],
-        MethodKind::Cmaes | MethodKind::Pibb | MethodKind::Power | MethodKind::More => Vec::new(),
-    }
+    method.info().batch_grid.to_vec()
 }
 
-/// The step rules the search tunes a method with: those of
-/// [`step_kinds`] for the paper's methods; none for the parameter-space
-/// methods, whose line is σ0 (pgpe's learning rate is dimensionless, Sehnke
-/// et al.'s normalised update, and stays at its default).
+/// The step rules the search tunes a method with: the catalog's
+/// [`steps`](motorskill_estimators::learn::MethodInfo::steps) for the
+/// methods whose step compare tunes; none for those it tunes on the σ0 line
+/// (pgpe's learning rate is dimensionless, Sehnke et al.'s normalised
+/// update, and stays at its default).
 pub fn tuned_rules(method: MethodKind) -> &'static [StepKind] {
-    if method.is_paper() {
-        step_kinds(method)
-    } else {
+    let info = method.info();
+    if info.tune == Tune::Sigma0 {
         &[]
+    } else {
+        info.steps
     }
 }
 
@@ -121,11 +112,11 @@ pub fn refine(best: f64) -> Vec<f64> {
 #[derive(Debug, Clone)]
 pub(super) struct Tuned {
     /// The winner.
-    pub(super) choice: Choice,
+    pub(super) choice: MethodParams,
     /// Its score.
     pub(super) score: f64,
     /// Every grid point tried: (choice, score).
-    pub(super) tried: Vec<(Choice, f64)>,
+    pub(super) tried: Vec<(MethodParams, f64)>,
 }
 
 /// Median of the tuning scores of one grid point (+∞ if any run diverged).
@@ -174,21 +165,15 @@ pub(super) struct Arm {
 
 impl Arm {
     /// The choice at `x` on this line, with M = `batch` (`None`: default).
-    pub(super) fn choice(&self, x: f64, batch: Option<usize>) -> Choice {
-        match self.axis {
-            Axis::Step(step) => Choice {
-                sigma: self.sigma,
-                step: Some(step),
-                step_size: Some(x),
-                batch,
-            },
-            Axis::Sigma0 => Choice {
-                sigma: x,
-                step: None,
-                step_size: None,
-                batch,
-            },
-        }
+    pub(super) fn choice(&self, x: f64, batch: Option<usize>) -> MethodParams {
+        let mut p = match self.axis {
+            Axis::Step(step) => {
+                MethodParams::new(self.cfg.method, self.sigma).with_step(step.rule(x))
+            }
+            Axis::Sigma0 => MethodParams::new(self.cfg.method, x),
+        };
+        p.batch = batch;
+        p
     }
 }
 
@@ -196,7 +181,7 @@ impl Arm {
 pub(super) fn evaluate_grid(
     opts: &CompareOptions,
     tasks: &[(PolicyKind, TaskKind, BenchmarkTask)],
-    points: &[(Config, Choice)],
+    points: &[(Config, MethodParams)],
     budget: usize,
     progress: &Progress,
 ) -> Result<Vec<f64>> {
@@ -219,12 +204,13 @@ pub(super) fn evaluate_grid(
 }
 
 /// The exploration σ values the search tries for a method with a step
-/// rule: `--sigma` if given, else [`SIGMA_GRID`]; only the first for `fd`,
-/// whose rollouts do not explore (Section 5.1).
+/// rule: `--sigma` if given, else [`SIGMA_GRID`]; only the first for the
+/// methods whose rollouts do not explore (fd, Section 5.1;
+/// [`Tune::StepRulesAtFirstSigma`]).
 pub(super) fn sigma_grid(opts: &CompareOptions, method: MethodKind) -> Vec<f64> {
     match opts.sigma {
         Some(s) => vec![s],
-        None if method == MethodKind::Paper(EstimatorKind::Fd) => SIGMA_GRID[..1].to_vec(),
+        None if method.info().tune == Tune::StepRulesAtFirstSigma => SIGMA_GRID[..1].to_vec(),
         None => SIGMA_GRID.to_vec(),
     }
 }
@@ -270,7 +256,7 @@ pub(super) fn first_points(opts: &CompareOptions, arm: &Arm) -> Vec<f64> {
 /// [`grid_limits`]); stage 2: the half-decade neighbours of each line's best
 /// decade; the best (σ, rule, size) or σ0 wins (ties: the σ listed first in
 /// [`SIGMA_GRID`], then the rule listed first by
-/// [`crate::settings::step_kinds`], then the smaller size). Stage 3, without
+/// the catalog, then the smaller size). Stage 3, without
 /// `--batch`: the winner with each M of [`batch_grid`]; a larger M wins
 /// only with a strictly better score.
 pub(super) fn tune(
@@ -289,7 +275,7 @@ pub(super) fn tune(
     }
     let mut tried: Vec<Vec<(f64, f64)>> = vec![Vec::new(); arms.len()];
     let run = |points: &[(usize, f64)], tried: &mut Vec<Vec<(f64, f64)>>| -> Result<()> {
-        let grid: Vec<(Config, Choice)> = points
+        let grid: Vec<(Config, MethodParams)> = points
             .iter()
             .map(|&(i, x)| (arms[i].cfg, arms[i].choice(x, opts.batch)))
             .collect();
@@ -328,14 +314,14 @@ pub(super) fn tune(
             let mut all = Vec::new();
             for (a, t) in arms.iter().zip(&tried).filter(|(a, _)| a.cfg == *c) {
                 let (x, score) = best_of(t);
-                let mut pts: Vec<(Choice, f64)> = t
+                let mut pts: Vec<(MethodParams, f64)> = t
                     .iter()
                     .map(|&(x, s)| (a.choice(x, opts.batch), s))
                     .collect();
                 pts.sort_by(|p, q| {
-                    p.0.step_size
+                    p.0.step_size()
                         .unwrap_or(p.0.sigma)
-                        .total_cmp(&q.0.step_size.unwrap_or(q.0.sigma))
+                        .total_cmp(&q.0.step_size().unwrap_or(q.0.sigma))
                 });
                 all.extend(pts);
                 if out.as_ref().is_none_or(|o| score < o.score) {
@@ -353,7 +339,7 @@ pub(super) fn tune(
         .collect();
     // Stage 3: M.
     if opts.batch.is_none() {
-        let mut points3: Vec<(usize, Config, Choice)> = Vec::new();
+        let mut points3: Vec<(usize, Config, MethodParams)> = Vec::new();
         for (i, (c, t)) in configs.iter().zip(&out).enumerate() {
             if !t.score.is_finite() {
                 continue;
@@ -362,14 +348,14 @@ pub(super) fn tune(
                 points3.push((
                     i,
                     *c,
-                    Choice {
+                    MethodParams {
                         batch: Some(m),
                         ..t.choice
                     },
                 ));
             }
         }
-        let grid: Vec<(Config, Choice)> = points3.iter().map(|p| (p.1, p.2)).collect();
+        let grid: Vec<(Config, MethodParams)> = points3.iter().map(|p| (p.1, p.2)).collect();
         let scores = evaluate_grid(opts, tasks, &grid, budget, progress)?;
         for ((i, _, choice), score) in points3.into_iter().zip(scores) {
             let t = &mut out[i];

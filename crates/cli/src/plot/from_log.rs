@@ -146,7 +146,7 @@ fn compare_figures(
         .collect();
     // Fig. 4 holds the paper's five; the parameter-space methods get their
     // own figure beside it, with the paper's eNAC as the reference.
-    let is_paper = |m: &str| MethodKind::PAPER.iter().any(|k| k.name() == m);
+    let is_paper = |m: &str| m.parse::<MethodKind>().is_ok_and(MethodKind::is_paper);
     let paper: Vec<&String> = methods.iter().filter(|m| is_paper(m)).collect();
     let mut others: Vec<&String> = methods.iter().filter(|m| !is_paper(m)).collect();
     let panels_of = |chosen: &[&String]| -> Vec<Panel> {

@@ -23,25 +23,27 @@ use crate::{
 /// ```
 /// use motorskill_estimators::learn::FdMethod;
 /// let fd = FdMethod::new().rollouts(15).delta(0.1).alpha(0.3);
-/// assert_eq!(fd.rollouts_per_update(), 15);
+/// assert_eq!(fd.rollouts_per_update(), Some(15));
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct FdMethod {
     estimator: FiniteDifference,
     delta: f64,
     alpha: f64,
-    rollouts: usize,
+    /// M; `None`: K + 1.
+    rollouts: Option<usize>,
 }
 
 impl Default for FdMethod {
-    /// δ = 1, α = 0.1, M = 15, pseudo-inverse regression.
+    /// δ = 1, α = 0.1, M = K + 1 (the fewest Eq. 13's regression takes),
+    /// pseudo-inverse regression.
     fn default() -> Self {
         Self {
             estimator: FiniteDifference::new()
                 .regularization(Regularization::PseudoInverse { rcond: 1e-10 }),
             delta: 1.0,
             alpha: 0.1,
-            rollouts: 15,
+            rollouts: None,
         }
     }
 }
@@ -70,7 +72,7 @@ impl FdMethod {
     /// Rollouts per update M (the unperturbed θ and M − 1 perturbations).
     #[must_use]
     pub fn rollouts(mut self, m: usize) -> Self {
-        self.rollouts = m;
+        self.rollouts = Some(m);
         self
     }
 
@@ -81,9 +83,9 @@ impl FdMethod {
         self
     }
 
-    /// Rollouts per update M.
+    /// Rollouts per update M, where set (else K + 1).
     #[must_use]
-    pub fn rollouts_per_update(&self) -> usize {
+    pub fn rollouts_per_update(&self) -> Option<usize> {
         self.rollouts
     }
 }
@@ -96,7 +98,7 @@ impl Method for FdMethod {
     fn check(&self, problem: &Problem<'_>) -> Result<(), InvalidOption> {
         check_rollouts(
             "fd",
-            self.rollouts,
+            self.rollouts.unwrap_or(problem.num_params + 1),
             self.estimator.min_rollouts(problem.num_params),
             problem.num_params,
         )?;
@@ -116,7 +118,7 @@ impl Method for FdMethod {
         let offsets = spsa(
             theta.len(),
             self.delta,
-            self.rollouts - 1,
+            self.rollouts.unwrap_or(theta.len() + 1) - 1,
             FdReference::Forward,
             rng,
         )?;

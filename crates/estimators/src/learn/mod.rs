@@ -53,9 +53,9 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod catalog;
 pub mod cmaes;
 mod finite_difference;
-mod kind;
 mod method;
 pub mod more;
 pub mod pgpe;
@@ -63,6 +63,7 @@ pub mod pibb;
 mod policy_gradient;
 pub mod power;
 mod schedule;
+mod search;
 mod task;
 
 use std::ops::ControlFlow;
@@ -72,8 +73,11 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use thiserror::Error;
 
+pub use catalog::{
+    CATALOG, DEFAULT_BATCH, MethodInfo, MethodKind, MethodOptions, MethodParams, Opt, ParamsError,
+    ParseMethodKindError, ParseStepKindError, Space, StepKind, Tune, method_names,
+};
 pub use finite_difference::FdMethod;
-pub use kind::{MethodKind, ParseMethodKindError};
 pub use method::{Batch, InvalidOption, Method, Problem, Request, Update};
 pub use policy_gradient::PolicyGradient;
 pub use schedule::{BatchGrowth, FisherShrinkage, Reuse, S2_MEMORY, SigmaAnneal, SnrStep, Trigger};

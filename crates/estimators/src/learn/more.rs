@@ -14,7 +14,7 @@ use std::collections::VecDeque;
 use rand_chacha::ChaCha8Rng;
 
 use super::method::{Batch, InvalidOption, Method, Problem, Request, Update};
-use super::pgpe::{check_rate, check_sigma0, evaluated, standard_normal};
+use super::search::{check_rate, check_sigma0, evaluated, standard_normal};
 use crate::EstimatorError;
 use crate::linalg::{Cholesky, sym_eigen};
 

@@ -10,90 +10,18 @@
 //! Σ⁻¹(θ̃_m − θ), and the Fisher matrix of N(θ, Σ) with respect to θ is Σ⁻¹,
 //! so the natural gradient is Σ·g.
 //!
-//! This file also holds the helpers the other parameter-space methods share
-//! ([`pibb`](super::pibb), [`power`](super::power)): diagonal Gaussian
-//! offsets, their exact scores, option checks.
+//! The pieces it shares with the other parameter-space methods (diagonal
+//! Gaussian offsets, their exact scores, option checks) are in
+//! `learn/search.rs`.
 
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 use super::method::{Batch, InvalidOption, Method, Problem, Request, Update};
+use super::search::{
+    check_rate, check_sigma0, diagonal_offsets, diagonal_scores, evaluated, mean_std,
+};
 use crate::linalg::norm2;
 use crate::{Enac, Estimate, EstimatorError, GradientEstimator, Regularization, RolloutBatch};
-
-/// A standard normal draw from the loop's stream.
-pub(crate) fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
-    <StandardNormal as Distribution<f64>>::sample(&StandardNormal, rng)
-}
-
-/// `n` offsets ε_m = σ ⊙ z_m, z_m ~ N(0, I), row-major n × K (K = σ.len()):
-/// samples of N(0, diag σ²).
-pub(crate) fn diagonal_offsets(sigma: &[f64], n: usize, rng: &mut ChaCha8Rng) -> Vec<f64> {
-    let mut out = Vec::with_capacity(n * sigma.len());
-    for _ in 0..n {
-        for s in sigma {
-            out.push(s * standard_normal(rng));
-        }
-    }
-    out
-}
-
-/// The exact scores Σ⁻¹ε_m = ε_m / σ² of offsets ε_m (row-major n × K) under
-/// N(θ, diag σ²).
-pub(crate) fn diagonal_scores(offsets: &[f64], sigma: &[f64]) -> Vec<f64> {
-    let k = sigma.len();
-    offsets
-        .iter()
-        .enumerate()
-        .map(|(i, e)| e / (sigma[i % k] * sigma[i % k]))
-        .collect()
-}
-
-/// Rejects a σ0 that is not finite and positive, under the option `name`.
-pub(crate) fn check_sigma0(name: &'static str, sigma0: f64) -> Result<(), InvalidOption> {
-    if sigma0.is_finite() && sigma0 > 0.0 {
-        Ok(())
-    } else {
-        Err(InvalidOption {
-            name,
-            reason: format!("must be finite and > 0, got {sigma0}"),
-        })
-    }
-}
-
-/// Rejects a rate that is not finite and positive (or, with `zero_ok`,
-/// non-negative), under the option `name`.
-pub(crate) fn check_rate(name: &'static str, v: f64, zero_ok: bool) -> Result<(), InvalidOption> {
-    if v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0)) {
-        Ok(())
-    } else {
-        Err(InvalidOption {
-            name,
-            reason: format!(
-                "must be finite and {}, got {v}",
-                if zero_ok { ">= 0" } else { "> 0" }
-            ),
-        })
-    }
-}
-
-/// The offsets and returns of an evaluated batch.
-pub(crate) fn evaluated<'a>(batch: Batch<'a>) -> Result<(&'a [f64], &'a [f64]), EstimatorError> {
-    match batch {
-        Batch::Evaluated { offsets, returns } => Ok((offsets, returns)),
-        Batch::Explored(_) => Err(EstimatorError::WrongBatch {
-            expected: "evaluated",
-        }),
-    }
-}
-
-/// Mean and (population) standard deviation of `x`.
-pub(crate) fn mean_std(x: &[f64]) -> (f64, f64) {
-    let n = x.len().max(1) as f64;
-    let mean = x.iter().sum::<f64>() / n;
-    let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
-    (mean, var.sqrt())
-}
 
 /// The likelihood-ratio ("vanilla") gradient in parameter space, REINFORCE
 /// (Table 3) with one step per rollout: g = (1/M) Σ_m Σ⁻¹ε_m (J_m − b), with

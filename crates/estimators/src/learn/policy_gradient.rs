@@ -7,8 +7,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::method::{Batch, InvalidOption, Method, Problem, Request, Update};
 use super::schedule::{
-    BatchGrowth, FisherShrinkage, Reuse, Schedule, ScheduleState, Shrink, SigmaAnneal, SnrStep,
-    Stored, all_action_terms, fit, importance_weights,
+    BatchGrowth, FisherShrinkage, Fit, Reuse, Schedule, ScheduleState, Shrink, SigmaAnneal,
+    SnrStep, Stored, Trigger, all_action_terms, fit, importance_weights,
 };
 use crate::{EstimatorError, EstimatorKind, Fisher, GradientEstimator, StepRule};
 
@@ -68,6 +68,8 @@ pub struct PolicyGradient<E> {
     /// M and exploration of the next batch (they move with growth and annealing).
     next_rollouts: usize,
     next_exploration: Exploration,
+    /// Per-DOF blocks of θ whose statistics the options read one by one.
+    blocks: Option<Vec<usize>>,
 }
 
 impl<E: GradientEstimator> PolicyGradient<E> {
@@ -84,7 +86,22 @@ impl<E: GradientEstimator> PolicyGradient<E> {
             state: ScheduleState::default(),
             next_rollouts: 15,
             next_exploration: exploration,
+            blocks: None,
         }
+    }
+
+    /// Per-DOF blocks of θ (sizes, in order; the task's
+    /// [`Task::blocks`](super::Task::blocks)): the convergence options read
+    /// one statistic z_b per block, each block's regression of Eq. 45 fitted
+    /// to its own return where the batch carries per-block returns (the
+    /// T-ball, Eq. 53), with one pooled s² per block. The SNR step shrinks
+    /// each block by its own factor c(z_b); batch growth and annealing fire
+    /// on the median z_b. Give the estimator the same blocks
+    /// ([`Enac::block_diagonal`](crate::Enac::block_diagonal)).
+    #[must_use]
+    pub fn blocks(mut self, blocks: Vec<usize>) -> Self {
+        self.blocks = Some(blocks);
+        self
     }
 
     /// Rollouts per update M (the first batch's with [`batch_growth`](Self::batch_growth)).
@@ -232,10 +249,28 @@ impl<E: GradientEstimator> PolicyGradient<E> {
         }
         self.schedule.check()?;
         let kind = self.estimator.kind();
+        let pflug = [
+            self.schedule.growth.map(|g| g.trigger),
+            self.schedule.anneal.map(|a| a.trigger),
+        ]
+        .into_iter()
+        .flatten()
+        .any(|t| matches!(t, Trigger::Pflug(_)));
+        let blocked = problem.blocks.is_some() || self.blocks.is_some();
         let reason = if !kind.is_natural() {
             Some("the convergence options need a natural-gradient estimator (enac, enac-tv)")
-        } else if problem.blocks.is_some() {
-            Some("the convergence options need a task without per-DOF blocks")
+        } else if problem.blocks.is_some() && self.blocks.as_deref() != problem.blocks {
+            Some("the convergence options on a task with per-DOF blocks need the same blocks")
+        } else if blocked
+            && (self.schedule.reuse.is_some() || self.schedule.shrinkage.is_some() || pflug)
+        {
+            Some("reuse, fisher shrinkage and Pflug's test need a task without per-DOF blocks")
+        } else if self
+            .blocks
+            .as_ref()
+            .is_some_and(|b| b.iter().sum::<usize>() != problem.num_params)
+        {
+            Some("the blocks do not cover the parameters")
         } else if self.schedule.reuse.is_some() && kind != EstimatorKind::Enac {
             Some("reuse needs the constant-baseline eNAC (Table 5)")
         } else if self.schedule.shrinkage.is_some() && kind != EstimatorKind::Enac {
@@ -290,7 +325,7 @@ impl<E: GradientEstimator> PolicyGradient<E> {
             });
             let fitted = fit(&parts, k, shrink.as_ref())?;
             let fisher = Fisher::new(k, fitted.fisher.clone())?;
-            (fitted.w.clone(), Some(fisher), fitted)
+            (fitted.w.clone(), Some(fisher), vec![fitted])
         } else if let Some(s) = shrinkage {
             let shrink = Shrink {
                 lambda: s.lambda,
@@ -302,18 +337,29 @@ impl<E: GradientEstimator> PolicyGradient<E> {
                 Some(&shrink),
             )?;
             let fisher = Fisher::new(k, fitted.fisher.clone())?;
-            (fitted.w.clone(), Some(fisher), fitted)
+            (fitted.w.clone(), Some(fisher), vec![fitted])
         } else {
             let estimate = self.estimator.estimate(batch)?;
-            let fitted = fit(&[(batch.score_sums(), batch.returns(), ones)], k, None)?;
-            (estimate.gradient, estimate.fisher, fitted)
+            (estimate.gradient, estimate.fisher, self.block_fits(batch)?)
         };
-        let z = self.state.observe(&fitted, k);
+        let sizes = self.block_sizes(k);
+        let zs: Vec<f64> = fitted
+            .iter()
+            .zip(&sizes)
+            .enumerate()
+            .map(|(b, (f, &n))| self.state.observe(b, f, n))
+            .collect();
+        let z = median(&zs);
+        self.state.last_z = z;
         let mut delta = self.step.step_direction(&gradient, fisher.as_ref())?;
         if let Some(rule) = self.schedule.snr_step {
-            let c = rule.factor(z);
-            for d in &mut delta {
-                *d *= c;
+            let mut off = 0;
+            for (&n, &zb) in sizes.iter().zip(&zs) {
+                let c = rule.factor(zb);
+                for d in &mut delta[off..off + n] {
+                    *d *= c;
+                }
+                off += n;
             }
         }
         if let Some(reuse) = self.schedule.reuse {
@@ -328,7 +374,9 @@ impl<E: GradientEstimator> PolicyGradient<E> {
                 self.state.history.pop_front();
             }
         }
-        self.state.track(&gradient, &fitted.fisher);
+        if let [whole] = fitted.as_slice() {
+            self.state.track(&gradient, &whole.fisher);
+        }
         // Pflug's test resets when it fires: ask it once per update.
         let fired = [
             self.schedule.growth.map(|g| g.trigger),
@@ -365,6 +413,55 @@ impl<E: GradientEstimator> PolicyGradient<E> {
             gradient_norm: crate::linalg::norm2(&gradient),
         })
     }
+}
+
+impl<E> PolicyGradient<E> {
+    /// The block sizes (one block of all K without blocks).
+    fn block_sizes(&self, k: usize) -> Vec<usize> {
+        self.blocks.clone().unwrap_or_else(|| vec![k])
+    }
+
+    /// The regression of Eq. 45 of each block: its columns of the score
+    /// sums against its own return (the batch's per-block returns where it
+    /// has them, else the total return).
+    fn block_fits(&self, batch: &crate::RolloutBatch) -> Result<Vec<Fit>, EstimatorError> {
+        let k = batch.num_params();
+        let m = batch.len();
+        let ones = vec![1.0; m];
+        let sizes = self.block_sizes(k);
+        if sizes.len() == 1 {
+            return Ok(vec![fit(
+                &[(batch.score_sums(), batch.returns(), ones)],
+                k,
+                None,
+            )?]);
+        }
+        let nb = sizes.len();
+        let block_returns = batch.block_returns();
+        let sums = batch.score_sums();
+        let mut out = Vec::with_capacity(nb);
+        let mut off = 0;
+        for (b, &n) in sizes.iter().enumerate() {
+            let block_sums: Vec<f64> = (0..m)
+                .flat_map(|i| sums[i * k + off..i * k + off + n].iter().copied())
+                .collect();
+            let returns: Vec<f64> = if block_returns.len() == m * nb {
+                (0..m).map(|i| block_returns[i * nb + b]).collect()
+            } else {
+                batch.returns().to_vec()
+            };
+            out.push(fit(&[(&block_sums, &returns, ones.clone())], n, None)?);
+            off += n;
+        }
+        Ok(out)
+    }
+}
+
+/// The median of the block statistics (the upper one of an even count).
+fn median(zs: &[f64]) -> f64 {
+    let mut v = zs.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 /// `m` rollouts per update against the `need` of a method named `name`.

@@ -6,8 +6,9 @@
 use rand_chacha::ChaCha8Rng;
 
 use super::method::{Batch, InvalidOption, Method, Problem, Request, Update};
-use super::pgpe::{check_rate, check_sigma0, diagonal_offsets, evaluated};
-use super::pibb::{Covariance, eliteness_weights};
+use super::search::{
+    Covariance, check_rate, check_sigma0, diagonal_offsets, eliteness_weights, evaluated,
+};
 use crate::EstimatorError;
 
 /// PoWER: a reward-weighted, importance-sampled update over the best

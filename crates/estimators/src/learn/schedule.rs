@@ -21,6 +21,16 @@
 //! updates (an exponential average of the residual sums of squares and of
 //! their degrees of freedom, weight [`S2_MEMORY`]) because one batch of
 //! M = 15 with K + 1 = 11 regressors leaves 4 degrees of freedom.
+//!
+//! # Per-DOF blocks
+//! On a task with per-DOF blocks (the T-ball, Section 5.2, with
+//! [`PolicyGradient::blocks`](super::PolicyGradient::blocks)) each block b
+//! has its own regression (its columns of the score sums against its own
+//! return, Eq. 53), its own pooled s² and its own z_b: the SNR step scales
+//! each block by c(z_b) (the positive-part James–Stein factor
+//! (1 − 1/z_b)₊ is the T-ball's default), so ½ΔθᵀFΔθ ≤ ε under the KL rule
+//! and a block whose estimate is noise barely moves; growth and annealing
+//! fire on the median z_b.
 
 use std::collections::VecDeque;
 
@@ -243,9 +253,10 @@ pub(super) struct Stored {
 /// The state the options keep between updates.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub(super) struct ScheduleState {
-    /// Exponential sums of the residual sums of squares and their degrees of freedom.
-    rss: f64,
-    dof: f64,
+    /// Per block, exponential sums of the residual sums of squares and
+    /// their degrees of freedom.
+    rss: Vec<f64>,
+    dof: Vec<f64>,
     /// Recent batches, newest last (only with reuse).
     pub(super) history: VecDeque<Stored>,
     /// The statistic z of the last update.
@@ -428,19 +439,22 @@ impl ScheduleState {
         self.prev_w = Some(w.to_vec());
     }
 
-    /// Pools the fit's residual variance with the past and returns the
-    /// statistic z = ŵᵀAŵ / (K s²) of this update.
-    pub(super) fn observe(&mut self, fit: &Fit, k: usize) -> f64 {
-        self.rss = S2_MEMORY * self.rss + fit.rss;
-        self.dof = S2_MEMORY * self.dof + fit.dof.max(0.0);
-        let s2 = if self.dof > 0.0 {
-            self.rss / self.dof
+    /// Pools the residual variance of block `b`'s fit (`k` regressors)
+    /// with the block's past and returns its statistic
+    /// z = ŵᵀAŵ / (K s²) of this update.
+    pub(super) fn observe(&mut self, b: usize, fit: &Fit, k: usize) -> f64 {
+        if self.rss.len() <= b {
+            self.rss.resize(b + 1, 0.0);
+            self.dof.resize(b + 1, 0.0);
+        }
+        self.rss[b] = S2_MEMORY * self.rss[b] + fit.rss;
+        self.dof[b] = S2_MEMORY * self.dof[b] + fit.dof.max(0.0);
+        let s2 = if self.dof[b] > 0.0 {
+            self.rss[b] / self.dof[b]
         } else {
             f64::INFINITY
         };
-        let z = fit.explained / (k as f64 * s2);
-        self.last_z = z;
-        z
+        fit.explained / (k as f64 * s2)
     }
 }
 
