@@ -110,6 +110,7 @@ pub const TUNED: &[Tuned] = &[
     row(Dmp, Reach, "power", 0.1, None, None),
     row(Dmp, Reach, "pgpe", 30.0, None, None),
     row(Dmp, Reach, "more", 10.0, None, None),
+    row(Dmp, Reach, "reps", 30.0, None, None),
     row(Dmp, Via, "fd", 1.0, alpha(0.1), None),
     row(Dmp, Via, "reinforce", 0.3, alpha(0.1), None),
     row(Dmp, Via, "gpomdp", 0.1, alpha(0.1), None),
@@ -120,6 +121,7 @@ pub const TUNED: &[Tuned] = &[
     row(Dmp, Via, "power", 0.0001, None, None),
     row(Dmp, Via, "pgpe", 1.0, None, None),
     row(Dmp, Via, "more", 3.0, None, None),
+    row(Dmp, Via, "reps", 30.0, None, None),
     row(Spline, Reach, "fd", 1.0, alpha(3e-5), None),
     row(Spline, Reach, "reinforce", 0.1, alpha(3e-6), None),
     row(Spline, Reach, "gpomdp", 0.1, alpha(1e-5), Some(60)),
@@ -130,6 +132,7 @@ pub const TUNED: &[Tuned] = &[
     row(Spline, Reach, "power", 0.003, None, None),
     row(Spline, Reach, "pgpe", 0.1, None, None),
     row(Spline, Reach, "more", 0.3, None, None),
+    row(Spline, Reach, "reps", 0.1, None, None),
     row(Spline, Via, "fd", 1.0, alpha(3e-7), None),
     row(Spline, Via, "reinforce", 0.3, alpha(1e-7), None),
     row(Spline, Via, "gpomdp", 0.1, alpha(1e-7), None),
@@ -140,6 +143,7 @@ pub const TUNED: &[Tuned] = &[
     row(Spline, Via, "power", 0.01, None, None),
     row(Spline, Via, "pgpe", 0.1, None, None),
     row(Spline, Via, "more", 0.03, None, None),
+    row(Spline, Via, "reps", 0.1, None, None),
 ];
 
 /// The tuned row of a method on a (policy, task).
@@ -193,6 +197,7 @@ pub const TBALL: &[MethodParams] = &[
     params("power", 5.0, None, None),
     params("pgpe", 5.0, alpha(1.0), None),
     params("more", 5.0, None, None),
+    params("reps", 5.0, None, None),
 ];
 
 /// The T-ball defaults of a method ([`TBALL`]).

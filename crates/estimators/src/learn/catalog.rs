@@ -44,6 +44,7 @@ use super::more::More;
 use super::pgpe::Pgpe;
 use super::pibb::Pibb;
 use super::power::Power;
+use super::reps::Reps;
 use super::{
     BatchGrowth, FdMethod, FisherShrinkage, Method, PolicyGradient, Reuse, SnrStep, Trigger,
 };
@@ -68,6 +69,9 @@ pub enum MethodKind {
     /// `more`: MORE (Abdolmaleki et al. 2015), a KL-bounded search
     /// distribution update on a quadratic model of the return.
     More,
+    /// `reps`: episodic REPS (Peters, Mülling & Altün 2010), KL-bounded
+    /// reward weighting and a weighted maximum-likelihood Gaussian.
+    Reps,
 }
 
 /// Where a method explores.
@@ -400,11 +404,25 @@ pub const CATALOG: &[MethodInfo] = &[
         tune: Tune::Sigma0,
         batch_help: "samples per update [default 15]",
     },
+    MethodInfo {
+        kind: MethodKind::Reps,
+        name: "reps",
+        help: "REPS (Peters, Mülling & Altün 2010), KL-bounded weights, weighted ML of a full Gaussian",
+        space: Space::Parameters,
+        paper: false,
+        steps: &[],
+        needs_step: false,
+        options: &[],
+        default_batch: None,
+        batch_grid: &[],
+        tune: Tune::Sigma0,
+        batch_help: "samples per update [default 15]",
+    },
 ];
 
 impl MethodKind {
     /// Every method, in the catalog's order.
-    pub const ALL: [MethodKind; 10] = [
+    pub const ALL: [MethodKind; 11] = [
         MethodKind::Paper(EstimatorKind::Fd),
         MethodKind::Paper(EstimatorKind::Reinforce),
         MethodKind::Paper(EstimatorKind::Gpomdp),
@@ -415,6 +433,7 @@ impl MethodKind {
         MethodKind::Power,
         MethodKind::Pgpe,
         MethodKind::More,
+        MethodKind::Reps,
     ];
 
     /// The method of a catalog name, at compile time (for the tuned tables:
@@ -1054,6 +1073,13 @@ impl MethodParams {
             }
             MethodKind::More => {
                 let mut m = More::new(self.sigma);
+                if let Some(n) = batch {
+                    m = m.population(n);
+                }
+                Box::new(m)
+            }
+            MethodKind::Reps => {
+                let mut m = Reps::new(self.sigma);
                 if let Some(n) = batch {
                     m = m.population(n);
                 }

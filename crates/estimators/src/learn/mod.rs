@@ -62,6 +62,7 @@ pub mod pgpe;
 pub mod pibb;
 mod policy_gradient;
 pub mod power;
+pub mod reps;
 mod schedule;
 mod search;
 mod task;
