@@ -18,6 +18,5 @@ pub mod runs;
 pub mod settings;
 pub mod table;
 pub mod tball;
-pub mod tball_method;
 pub mod tball_methods;
 pub mod tuning;
