@@ -10,7 +10,8 @@
 //! * [`settings`]: the settings of a learning run (one type for flags and
 //!   TOML) resolved against the tuned defaults; [`observers`]: progress bar
 //!   and the signal stop; [`output`]: output files that never lose a good
-//!   file (atomic replace, devices, symlinks, locks); [`signals`]: SIGINT,
+//!   file (atomic replace, devices, symlinks, locks); [`install`]: output
+//!   folders (locked, filled in one step); [`signals`]: SIGINT,
 //!   SIGTERM, SIGHUP; [`limits`]: bounds of counts and input files;
 //!   [`urdf_guard`]: the URDF pre-scan; [`stdio`]: printing that never
 //!   panics; [`constants`] and [`util`]: what several modules share.
@@ -23,6 +24,7 @@
 pub mod commands;
 pub mod constants;
 pub mod experiment;
+pub mod install;
 pub mod limits;
 pub mod log;
 pub mod observers;
@@ -40,7 +42,7 @@ pub mod util;
 pub fn error_line(err: &anyhow::Error) -> String {
     let mut line = String::new();
     for cause in err.chain() {
-        let text = cause.to_string();
+        let text = user_facing(&cause.to_string());
         let text = text.split_whitespace().collect::<Vec<_>>().join(" ");
         if text.is_empty() || line.contains(&text) {
             continue;
@@ -53,9 +55,60 @@ pub fn error_line(err: &anyhow::Error) -> String {
     line
 }
 
+/// `text` with the program's hidden working names taken out, so an error
+/// names only what the user gave: a staging folder component
+/// (`D/.motorskill-compare-XYZ/results.csv` → `D/results.csv`) and a
+/// temporary file's ` at path "…"` (as tempfile words its errors).
+pub fn user_facing(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find(" at path \"") {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + 10..];
+        rest = match after.find('"') {
+            Some(j) => &after[j + 1..],
+            None => "",
+        };
+    }
+    out.push_str(rest);
+    let mut clean = String::with_capacity(out.len());
+    let mut rest = out.as_str();
+    while let Some(i) = rest.find("/.motorskill-") {
+        let after = &rest[i + 1..];
+        match after.find('/') {
+            // A hidden folder inside a path: drop the component.
+            Some(j) if !after[..j].contains(char::is_whitespace) => {
+                clean.push_str(&rest[..i]);
+                rest = &after[j..];
+            }
+            _ => {
+                clean.push_str(&rest[..i + 1]);
+                rest = after;
+            }
+        }
+    }
+    clean.push_str(rest);
+    clean
+}
+
 #[cfg(test)]
 mod tests {
-    use super::error_line;
+    use super::{error_line, user_facing};
+
+    #[test]
+    fn hidden_working_names_are_taken_out() {
+        assert_eq!(
+            user_facing("cannot write /d/cmp/.motorskill-compare-Ab1/results.csv: full"),
+            "cannot write /d/cmp/results.csv: full"
+        );
+        assert_eq!(
+            user_facing(
+                "cannot write figure f.svg: No space left on device (os error 28) at path \"/d/.f.svg.x1.svg\""
+            ),
+            "cannot write figure f.svg: No space left on device (os error 28)"
+        );
+        assert_eq!(user_facing("plain text"), "plain text");
+    }
 
     #[test]
     fn error_line_does_not_repeat_causes() {

@@ -29,6 +29,11 @@ pub const MAX_THREADS: u64 = 256;
 pub const MAX_LIST: usize = 1000;
 /// Memory for rollout batches held at once (all threads together).
 pub const BATCH_MEMORY_BYTES: u64 = 1 << 30;
+/// Most unknowns of the dense linear system (or Fisher matrix) an estimator
+/// forms from a batch file: parameters, plus the baselines of eNAC and
+/// eNAC-TV. A 4096 × 4096 matrix takes 128 MiB; the decompositions hold a
+/// few of them.
+pub const MAX_SYSTEM_DIM: u64 = 4096;
 
 /// Largest TOML settings file read (`--config`).
 pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
@@ -124,6 +129,19 @@ pub fn check_batch_memory(
     Ok(())
 }
 
+/// Refuses an estimate whose dense matrix, `dim` × `dim` f64 with `dim`
+/// derived from the input (`what` says how), would pass
+/// [`MAX_SYSTEM_DIM`]; checked before anything is allocated.
+pub fn check_system_dim(what: &str, dim: u64) -> Result<()> {
+    if dim > MAX_SYSTEM_DIM {
+        let gb = (dim as f64) * (dim as f64) * 8.0 / 1e9;
+        bail!(
+            "{what} make a {dim} × {dim} matrix ({gb:.1} GB), above the limit of {MAX_SYSTEM_DIM} unknowns"
+        );
+    }
+    Ok(())
+}
+
 /// Refuses a learning budget past [`MAX_ROLLOUTS`] or past
 /// [`MAX_UPDATES`] updates of `per_update` rollouts.
 pub fn check_budget(option: &str, rollouts: u64, per_update: u64) -> Result<()> {
@@ -145,7 +163,9 @@ pub fn read_limited(path: &Path, max: u64, what: &str) -> Result<Vec<u8>> {
     if path.is_dir() {
         bail!("cannot read {what} {shown}: it is a directory");
     }
-    let file = std::fs::File::open(path)
+    // A FIFO blocks in open and read until its writer comes: a signal
+    // meanwhile ends the program at once.
+    let file = crate::signals::while_blocked(|| std::fs::File::open(path))
         .map_err(|e| anyhow::anyhow!("cannot read {what} {shown}: {}", io_reason(&e)))?;
     if let Ok(m) = file.metadata()
         && m.is_file()
@@ -157,8 +177,7 @@ pub fn read_limited(path: &Path, max: u64, what: &str) -> Result<Vec<u8>> {
         );
     }
     let mut bytes = Vec::new();
-    file.take(max + 1)
-        .read_to_end(&mut bytes)
+    crate::signals::while_blocked(|| file.take(max + 1).read_to_end(&mut bytes))
         .map_err(|e| anyhow::anyhow!("cannot read {what} {shown}: {}", io_reason(&e)))?;
     if bytes.len() as u64 > max {
         bail!("{what} {shown} is too large: more than {max} bytes");

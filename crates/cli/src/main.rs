@@ -75,6 +75,7 @@ fn failure(err: &anyhow::Error) -> ExitCode {
     if err
         .chain()
         .any(|c| matches!(c.downcast_ref::<StdoutError>(), Some(StdoutError::Closed)))
+        || broken_pipe(err)
     {
         return ExitCode::from(CLOSED_STDOUT_EXIT);
     }
@@ -85,6 +86,19 @@ fn failure(err: &anyhow::Error) -> ExitCode {
     }
     stdio::err(&format!("error: {line}"));
     ExitCode::from(2)
+}
+
+/// Whether `err` comes from writing into a pipe (or FIFO) whose reader went
+/// away, e.g. `learn --log - | head -c 10`: the quiet exit 141 a shell
+/// expects of a pipeline member, as for a closed stdout. The log and file
+/// errors carry the OS's reason as text ([`motorskill_cli::output::io_reason`]).
+fn broken_pipe(err: &anyhow::Error) -> bool {
+    let epipe = std::io::Error::from_raw_os_error(32).to_string();
+    err.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+            || (cfg!(unix) && c.to_string().contains(&epipe))
+    })
 }
 
 /// One line for a usage error (exit 2); help and version go to stdout

@@ -43,11 +43,22 @@ use crate::signals::{CleanupToken, forget_cleanup, register_cleanup, registry};
 
 /// The reason of an I/O error without any path in it (e.g. "No space left
 /// on device (os error 28)"), so messages never show temporary names.
+///
+/// An error that wraps another with its path (tempfile's "… at path
+/// \"/d/.tmpXYZ\"") keeps the wrapped reason, the OS's words included, and
+/// loses the path.
 pub fn io_reason(e: &std::io::Error) -> String {
-    match e.raw_os_error() {
-        Some(code) => std::io::Error::from_raw_os_error(code).to_string(),
-        None => std::io::Error::from(e.kind()).to_string(),
+    if let Some(code) = e.raw_os_error() {
+        return std::io::Error::from_raw_os_error(code).to_string();
     }
+    if let Some(inner) = e.get_ref() {
+        let text = inner.to_string();
+        let reason = text.split(" at path ").next().unwrap_or_default().trim();
+        if !reason.is_empty() && !reason.contains(".motorskill-") {
+            return reason.to_string();
+        }
+    }
+    std::io::Error::from(e.kind()).to_string()
 }
 
 /// What an output path refers to.
@@ -337,12 +348,14 @@ impl OutputFile {
         let (sink, lock) = match target.kind {
             TargetKind::Stdout => (Sink::Stdout(std::io::stdout()), None),
             TargetKind::Special => {
-                let file = OpenOptions::new()
-                    .write(true)
-                    .open(&target.path)
-                    .map_err(|e| {
-                        anyhow::anyhow!("cannot write {}: {}", shown.display(), io_reason(&e))
-                    })?;
+                // Opening a FIFO blocks until a reader comes: a signal
+                // meanwhile ends the program at once.
+                let file = crate::signals::while_blocked(|| {
+                    OpenOptions::new().write(true).open(&target.path)
+                })
+                .map_err(|e| {
+                    anyhow::anyhow!("cannot write {}: {}", shown.display(), io_reason(&e))
+                })?;
                 (Sink::Direct(file), None)
             }
             TargetKind::Regular => {
@@ -571,6 +584,20 @@ pub fn write_output(path: &Path, contents: &[u8], what: &str) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn io_reasons_keep_the_os_words_and_drop_paths() {
+        let full = std::io::Error::from_raw_os_error(28);
+        assert!(io_reason(&full).contains("No space left on device"));
+        // As tempfile wraps an error: the reason kept, the path dropped.
+        let wrapped = std::io::Error::new(
+            std::io::ErrorKind::StorageFull,
+            format!("{full} at path \"/d/.motorskill-x.tmp\""),
+        );
+        let r = io_reason(&wrapped);
+        assert!(r.contains("No space left on device"), "{r}");
+        assert!(!r.contains(".motorskill"), "{r}");
+    }
 
     #[test]
     fn partial_names_stay_within_255_bytes() {

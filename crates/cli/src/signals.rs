@@ -15,7 +15,9 @@
 //!   finishes its log, keeps what was done and returns [`Interrupted`], which
 //!   `main` turns into one line on stderr and the signal's exit code. A
 //!   second signal exits at once, as in the default mode (still without
-//!   temporary files).
+//!   temporary files). So does the first while the command is blocked in a
+//!   call that may never return ([`while_blocked`]: opening a FIFO no one
+//!   reads, e.g. `learn --log FIFO`).
 //!
 //! SIGKILL cannot be handled: it may leave a hidden `.motorskill-*.tmp` file
 //! (and a stale `.motorskill-*.lock`, which locks nothing) beside the
@@ -24,7 +26,7 @@
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
@@ -97,6 +99,8 @@ pub struct Interrupted {
 static RECEIVED: AtomicI32 = AtomicI32::new(0);
 /// Whether the running command stops gracefully on the first signal.
 static GRACEFUL: AtomicBool = AtomicBool::new(false);
+/// How many threads are in a [`while_blocked`] section.
+static BLOCKED: AtomicUsize = AtomicUsize::new(0);
 static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 static INSTALLED: OnceLock<()> = OnceLock::new();
 
@@ -123,7 +127,10 @@ pub fn install() {
                         .compare_exchange(0, n, Ordering::SeqCst, Ordering::SeqCst)
                         .is_ok();
                     flag().store(true, Ordering::SeqCst);
-                    if first && GRACEFUL.load(Ordering::SeqCst) {
+                    if first
+                        && GRACEFUL.load(Ordering::SeqCst)
+                        && BLOCKED.load(Ordering::SeqCst) == 0
+                    {
                         continue;
                     }
                     exit_now(signal, first);
@@ -138,6 +145,21 @@ pub fn install() {
 pub fn graceful() {
     install();
     GRACEFUL.store(true, Ordering::SeqCst);
+}
+
+/// Runs `f`, a call that may block for as long as another process wants
+/// (opening a FIFO nobody reads, reading a pipe nobody writes), with the
+/// signals in their immediate mode: the first signal ends the program at
+/// once even in the [`graceful`] mode, since `f` would never come back to
+/// look at the flag. A signal that came before is acted on here too.
+pub fn while_blocked<T>(f: impl FnOnce() -> T) -> T {
+    BLOCKED.fetch_add(1, Ordering::SeqCst);
+    if let Some(signal) = received() {
+        exit_now(signal, true);
+    }
+    let result = f();
+    BLOCKED.fetch_sub(1, Ordering::SeqCst);
+    result
 }
 
 /// The first signal received so far, if any.

@@ -138,7 +138,7 @@ impl RunLog {
         if let Err(e) = result {
             // Dropping the output removes its temporary file.
             log.writer = None;
-            return Err(create_err(e.to_string()));
+            return Err(create_err(with_causes(&e)));
         }
         Ok(log)
     }
