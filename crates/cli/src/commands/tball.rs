@@ -21,6 +21,7 @@ use crate::experiment::tball::{
 };
 use crate::experiment::tball_method::StepShrink;
 use crate::experiment::tball_methods::{MethodOptions, build, dof_weight_scales, resolve};
+use crate::install::{install_files, lock_folder};
 use crate::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_count, check_range,
     check_threads,
@@ -174,10 +175,13 @@ pub fn build_sim(args: &TballArgs) -> Result<TballSim> {
         };
     }
     let sim = match &args.urdf {
-        // Size and nesting checked before the XML parser sees it.
+        // Read once (a pipe or FIFO can be read only once), size, nesting
+        // and counts checked before the XML parser sees it.
         Some(path) => {
-            crate::urdf_guard::read_urdf(path)?;
-            TballSim::from_urdf_file(path, config)?
+            let text = crate::urdf_guard::read_urdf(path)?;
+            TballSim::from_urdf_str(&text, config)
+                .with_context(|| format!("URDF {}", path.display()))?
+                .with_urdf_path(path)
         }
         None => TballSim::from_urdf_str(ARM7_URDF, config)?,
     };
@@ -195,6 +199,43 @@ pub fn run(args: &TballArgs) -> Result<()> {
     {
         let _ = std::fs::remove_dir_all(dir);
     }
+    result
+}
+
+/// Writes the curves ([`write_curves`]) into a staging folder inside `dir`
+/// and moves them into place in one step ([`install_files`]); an
+/// interrupted run (`partial`) keeps the files of an earlier run and writes
+/// its own beside them as `NAME.partial.EXT`.
+fn install_curves(
+    dir: &std::path::Path,
+    distance: &crate::experiment::tball::QuartileCurve,
+    ret: &crate::experiment::tball::QuartileCurve,
+    seeds: usize,
+    method: &str,
+    partial: bool,
+) -> Result<()> {
+    let staging = tempfile::Builder::new()
+        .prefix(".motorskill-tball-")
+        .tempdir_in(dir)
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "cannot write to output directory {}: {}",
+                dir.display(),
+                crate::output::io_reason(&e)
+            )
+        })?;
+    let token = crate::signals::register_cleanup(staging.path());
+    let result = (|| -> Result<()> {
+        write_curves(staging.path(), distance, ret, seeds, method)?;
+        let mut files: Vec<PathBuf> = std::fs::read_dir(staging.path())?
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.is_file())
+            .collect();
+        files.sort();
+        install_files(dir, &files, partial, &[], &staging.path().join(".replaced"))
+    })();
+    crate::signals::forget_cleanup(token);
     result
 }
 
@@ -273,11 +314,16 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         grow_below: args.grow_below,
         batch_max: args.batch_max,
     })?;
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-        check_writable(&dir.join("tball_curve.csv"))?;
-    }
+    // The folder locked for the whole run: a second run into it stops at once.
+    let _folder_lock = match &args.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+            check_writable(&dir.join("tball_curve.csv"))?;
+            Some(lock_folder(dir, &[])?)
+        }
+        None => None,
+    };
     let sim = build_sim(args)?;
     let task = TballTask::new(sim)?.with_noise(TballNoise {
         sharing: match args.noise.unwrap_or(NoiseArg::Shared) {
@@ -377,10 +423,17 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     }
     let elapsed = start.elapsed().as_secs_f64();
     let (distance, ret) = seed_curves(&runs);
-    if let Some(dir) = &args.out {
-        write_curves(dir, &distance, &ret, runs.len(), resolved.method.name())?;
-    }
     let interrupted = runs.iter().any(|r| r.interrupted);
+    if let Some(dir) = &args.out {
+        install_curves(
+            dir,
+            &distance,
+            &ret,
+            runs.len(),
+            resolved.method.name(),
+            interrupted,
+        )?;
+    }
     let mut summary = if runs.len() == 1 {
         runs[0].summary.clone()
     } else {
@@ -396,6 +449,8 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     summary["imitation_tracking_rms"] = serde_json::json!(imitation.episode.tracking_rms);
     summary["imitation_tracking_max"] = serde_json::json!(imitation.episode.tracking_max);
     summary["elapsed_s"] = serde_json::json!(elapsed);
+    // Whether the run as a whole was stopped early (each seed has its own flag).
+    summary["interrupted"] = serde_json::json!(interrupted);
     let mut written = None;
     if let Some(mut l) = log {
         // The scenes after all learning records, so the log stays in time

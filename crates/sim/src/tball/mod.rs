@@ -25,6 +25,7 @@ mod kinematics;
 mod recording;
 mod sim;
 mod trajectory;
+mod validate;
 
 pub use ballistics::{FlightPoint, ballistic_flight, ballistic_landing_time, ballistic_landing_x};
 pub use config::{
@@ -36,6 +37,7 @@ pub use error::TballError;
 pub use recording::{Pose, Recording, ShapeInfo, ShapeKind};
 pub use sim::{ArmMotion, ArmTrajectory, ContactInfo, Episode, EpisodeOptions, TballSim};
 pub use trajectory::JointTrajectory;
+pub use validate::{MAX_JOINT_LIMIT, MAX_LENGTH};
 
 /// Number of actuated joints of the arm (and of motor primitives).
 pub const NUM_JOINTS: usize = 7;

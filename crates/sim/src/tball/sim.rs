@@ -356,6 +356,7 @@ impl TballSim {
         let robot = urdf_rs::read_from_string(urdf).map_err(|e| TballError::UrdfMalformed {
             message: e.to_string(),
         })?;
+        super::validate::check_urdf_values(&robot)?;
         let model = ArmModel::from_robot(&robot)?;
         let design = SwingDesign::design(&model, &config, demo)?;
         let initial_q = config.initial_configuration.unwrap_or(design.start);
@@ -762,6 +763,13 @@ impl TballSim {
     /// The URDF file, if built by [`TballSim::from_urdf_file`].
     pub fn urdf_path(&self) -> Option<&Path> {
         self.urdf_path.as_deref()
+    }
+
+    /// Records `path` as where the URDF text came from (for a simulation built with
+    /// [`TballSim::from_urdf_str`] from text the caller read itself, e.g. from a pipe).
+    pub fn with_urdf_path(mut self, path: &Path) -> Self {
+        self.urdf_path = Some(path.to_path_buf());
+        self
     }
 
     /// Drawable primitives of the scene.
