@@ -12,7 +12,9 @@ use motorskill_estimators::{
     EnacTv, Estimate, EstimatorKind, FiniteDifference, GradientEstimator, Regularization,
 };
 
-use crate::limits::{MAX_BATCH_FILE_BYTES, MAX_SIZE, MIN_POSITIVE, check_range, read_text_limited};
+use crate::limits::{
+    MAX_BATCH_FILE_BYTES, MAX_SIZE, MIN_POSITIVE, check_range, check_system_dim, read_text_limited,
+};
 use crate::stdio::out;
 
 /// Arguments of `motorskill estimate`.
@@ -88,6 +90,7 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         parse_batch_file(&text).with_context(|| format!("reading {}", args.input.display()))?;
     drop(text);
     let kind = args.estimator;
+    check_system_size(kind, &file, args.tv_segments, &args.input)?;
     let est = match (kind, file, args.tv_segments) {
         (EstimatorKind::Fd, BatchFile::Perturbations(p), _) => FiniteDifference::new()
             .regularization(reg)
@@ -117,6 +120,34 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
         out(&text_of(kind, &est)?)?;
     }
     Ok(())
+}
+
+/// Refuses a batch whose estimate would form a matrix past
+/// [`crate::limits::MAX_SYSTEM_DIM`] unknowns (a small file can describe
+/// 40 000 parameters, whose Fisher matrix takes 12.8 GB).
+fn check_system_size(
+    kind: EstimatorKind,
+    file: &BatchFile,
+    tv_segments: Option<usize>,
+    input: &std::path::Path,
+) -> Result<()> {
+    let (params, baselines) = match file {
+        BatchFile::Perturbations(p) => (p.num_params, 1),
+        BatchFile::Rollouts(batch) => (
+            batch.num_params(),
+            match kind {
+                EstimatorKind::EnacTv => tv_segments.unwrap_or(batch.num_steps()),
+                _ => 1,
+            },
+        ),
+    };
+    check_system_dim(
+        &format!(
+            "batch file {}: estimator {kind}'s {params} parameters and {baselines} baseline(s)",
+            input.display()
+        ),
+        params as u64 + baselines as u64,
+    )
 }
 
 fn text_of(kind: EstimatorKind, est: &Estimate) -> Result<String> {
