@@ -26,8 +26,12 @@ pub struct PlotArgs {
 pub fn run(args: &PlotArgs) -> Result<()> {
     let contents = read_log(&args.file)?;
     let created = create_dirs(&args.out)?;
-    let result = figures_from_log(&contents, &args.out)
-        .with_context(|| format!("cannot plot {}", args.file.display()));
+    // The folder locked while the figures are written: a second run into it
+    // stops at once.
+    let result = crate::install::lock_folder(&args.out, &[]).and_then(|_lock| {
+        figures_from_log(&contents, &args.out)
+            .with_context(|| format!("cannot plot {}", args.file.display()))
+    });
     let files = match result {
         Ok(f) => f,
         Err(e) => {

@@ -91,6 +91,7 @@ use super::runs::{Outcome, Progress, run_one, run_settings, task_of};
 use super::table::{Row, results_csv, results_md, row_of, tuning_rs};
 use super::tuning::{TUNING_SEED_BASE, Tuned, arms_of, first_points, tune};
 use crate::constants::DIVERGED_GAP;
+use crate::install::{FolderLock, install_files, lock_folder};
 use crate::limits::{
     MAX_BATCH, MAX_ROLLOUTS, MAX_SEEDS, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory,
     check_count, check_range, check_threads, effective_threads,
@@ -393,7 +394,7 @@ fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
 /// existing `dir` may hold only what an earlier comparison wrote (it is
 /// replaced as a whole by a finished run, see [`Staged::install`]):
 /// anything else is refused, so figures of different runs never mix.
-fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir)> {
+fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir, FolderLock)> {
     let created = !dir.exists();
     if !created {
         if !dir.is_dir() {
@@ -416,12 +417,23 @@ fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir)> {
     }
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-    let staging = tempfile::Builder::new()
-        .prefix(".motorskill-compare-")
-        .tempdir_in(dir)
-        .with_context(|| format!("cannot write to output directory {}", dir.display()));
+    // The folder and its log, locked for the whole run (a second compare,
+    // or `learn --log DIR/compare.mcap`, stops at once).
+    let staging = lock_folder(dir, &OUTPUT_FILES).and_then(|lock| {
+        tempfile::Builder::new()
+            .prefix(".motorskill-compare-")
+            .tempdir_in(dir)
+            .map(|s| (s, lock))
+            .map_err(|e| {
+                anyhow::anyhow!(
+                    "cannot write to output directory {}: {}",
+                    dir.display(),
+                    crate::output::io_reason(&e)
+                )
+            })
+    });
     match staging {
-        Ok(s) => Ok((created, s)),
+        Ok((s, lock)) => Ok((created, s, lock)),
         Err(e) => {
             if created {
                 let _ = std::fs::remove_dir(dir);
@@ -513,7 +525,7 @@ pub fn run(opts: &CompareOptions) -> Result<Staged> {
         );
     }
     check_records(records, params)?;
-    let (created, staging) = prepare_out(&opts.out)?;
+    let (created, staging, lock) = prepare_out(&opts.out)?;
     // A second signal ends compare at once: the staging folder goes with it,
     // and the output folder if this run created it and it is still empty.
     if created {
@@ -528,9 +540,11 @@ pub fn run(opts: &CompareOptions) -> Result<Staged> {
             staging,
             cleanup,
             out: opts.out.clone(),
+            _lock: lock,
         }),
         Err(e) => {
             drop(staging);
+            drop(lock);
             if created {
                 let _ = std::fs::remove_dir(&opts.out);
             }
@@ -569,6 +583,7 @@ pub struct Staged {
     staging: tempfile::TempDir,
     cleanup: crate::signals::CleanupToken,
     out: PathBuf,
+    _lock: FolderLock,
 }
 
 impl Staged {
@@ -587,32 +602,22 @@ impl Staged {
             .iter()
             .map(|f| f.file_name().unwrap_or_default().to_os_string())
             .collect();
+        let mut stale = Vec::new();
         if !partial {
             let entries = std::fs::read_dir(&self.out)
                 .with_context(|| format!("cannot read output directory {}", self.out.display()))?;
             for e in entries.flatten() {
                 let name = e.file_name();
                 let s = name.to_string_lossy();
-                let stale = !s.starts_with('.') && is_compare_output(&s) && !names.contains(&name);
-                if stale && e.file_type().is_ok_and(|t| t.is_file()) {
-                    std::fs::remove_file(e.path())
-                        .with_context(|| format!("cannot remove {}", e.path().display()))?;
+                let old = !s.starts_with('.') && is_compare_output(&s) && !names.contains(&name);
+                if old && e.file_type().is_ok_and(|t| t.is_file()) {
+                    stale.push(e.path());
                 }
             }
         }
-        for (f, name) in self.files.iter().zip(&names) {
-            let mut dest = self.out.join(name);
-            if partial && dest.exists() {
-                dest = crate::output::partial_path(&dest);
-            }
-            if let Ok(m) = std::fs::symlink_metadata(&dest)
-                && !m.is_file()
-            {
-                bail!("cannot write {}: not a regular file", dest.display());
-            }
-            std::fs::rename(f, &dest)
-                .with_context(|| format!("cannot write {}", dest.display()))?;
-        }
+        // One step: a destination that cannot be written changes nothing.
+        let aside = self.staging.path().join(".replaced");
+        install_files(&self.out, &self.files, partial, &stale, &aside)?;
         crate::signals::forget_cleanup(self.cleanup);
         drop(self.staging);
         Ok(())
