@@ -12,10 +12,10 @@ use motorskill_estimators::{
     EnacTv, Estimate, EstimatorKind, FiniteDifference, GradientEstimator, Regularization,
 };
 
-use crate::limits::{
+use motorskill_io::limits::{
     MAX_BATCH_FILE_BYTES, MAX_SIZE, MIN_POSITIVE, check_range, check_system_dim, read_text_limited,
 };
-use crate::stdio::out;
+use motorskill_io::stdio::out;
 
 /// Arguments of `motorskill estimate`.
 #[derive(Debug, Args)]
@@ -123,7 +123,7 @@ pub fn run(args: &EstimateArgs) -> Result<()> {
 }
 
 /// Refuses a batch whose estimate would form a matrix past
-/// [`crate::limits::MAX_SYSTEM_DIM`] unknowns (a small file can describe
+/// [`motorskill_io::limits::MAX_SYSTEM_DIM`] unknowns (a small file can describe
 /// 40 000 parameters, whose Fisher matrix takes 12.8 GB).
 fn check_system_size(
     kind: EstimatorKind,

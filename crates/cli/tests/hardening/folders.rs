@@ -150,7 +150,7 @@ fn i23_out_folders_are_locked_while_a_run_writes_them() {
     good_log(&good);
     let figs = dir.path().join("figs");
     std::fs::create_dir(&figs).unwrap();
-    let held = motorskill_cli::install::lock_folder(&figs, &[]).unwrap();
+    let held = motorskill_io::install::lock_folder(&figs, &[]).unwrap();
     refused_while_busy(&[
         "plot",
         good.to_str().unwrap(),

@@ -252,7 +252,7 @@ fn row8_sigterm_on_compare_keeps_finished_cells() {
     }
     let (_, results) = read_mcap(&out_dir.join("compare.mcap"));
     assert!(results.is_object(), "no results record");
-    let contents = motorskill_cli::log::read_log(out_dir.join("compare.mcap")).unwrap();
+    let contents = motorskill_log::read_log(out_dir.join("compare.mcap")).unwrap();
     assert_eq!(contents.config["interrupted"], "SIGTERM");
     let finished: Vec<String> = contents.config["finished"]
         .as_array()

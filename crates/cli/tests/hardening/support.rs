@@ -99,7 +99,7 @@ pub(crate) fn read_mcap(path: &Path) -> (usize, serde_json::Value) {
         m.unwrap();
         n += 1;
     }
-    let contents = motorskill_cli::log::read_log(path).unwrap();
+    let contents = motorskill_log::read_log(path).unwrap();
     (n, contents.results)
 }
 
