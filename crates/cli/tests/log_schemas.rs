@@ -185,7 +185,13 @@ fn check_log(path: &Path) -> Mcap {
                 path.display()
             );
         } else {
-            assert!(name.starts_with("motorskill."), "unexpected schema {name}");
+            // Ours, or the std_msgs/msg/String of /robot_description that
+            // Foxglove's URDF layer reads.
+            assert!(
+                name.starts_with("motorskill.")
+                    || name == motorskill_log::foxglove::ROBOT_DESCRIPTION_SCHEMA,
+                "unexpected schema {name}"
+            );
             assert_eq!(value["title"], name.as_str(), "{name}: title");
         }
         assert!(
@@ -293,7 +299,7 @@ fn topics_of(file: &Mcap, schema: &str) -> Vec<String> {
 
 #[test]
 fn vendored_schemas_are_the_files_and_follow_foxglove_rules() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/log/foxglove/official");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../log/src/foxglove/official");
     let names: Vec<&str> = official_schema_names().collect();
     for name in [
         "foxglove.FrameTransform",

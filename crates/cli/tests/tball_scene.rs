@@ -222,11 +222,11 @@ fn tball_log_replays_the_urdf_tree_the_joints_and_the_flight() {
         }
     }
     let imitated_start = swing_start["imitated"];
-    let learned_start = swing_start["learned"];
+    let learned_start = swing_start["final"];
     assert!(learned_start > imitated_start, "{swing_start:?}");
     let swing_of = |t: u64| {
         if t >= learned_start {
-            "learned"
+            "final"
         } else {
             "imitated"
         }
@@ -296,13 +296,13 @@ fn tball_log_replays_the_urdf_tree_the_joints_and_the_flight() {
     // The arm is logged for the whole episode (1.2 s), not only until the
     // release.
     assert!(last_link_frame["imitated"] - imitated_start >= 1_199_000_000);
-    assert!(last_link_frame["learned"] - learned_start >= 1_199_000_000);
+    assert!(last_link_frame["final"] - learned_start >= 1_199_000_000);
 
     // The ball flies until it lands, at the distance of the summary: the
     // learned swing is the final one (`final_distance`).
     for (swing, distance, hit) in [
         ("imitated", "imitation_distance", "imitation_hit"),
-        ("learned", "final_distance", "final_hit"),
+        ("final", "final_distance", "final_hit"),
     ] {
         let path = &ball[swing];
         let tee_x = path.first().unwrap().1[0];
@@ -336,6 +336,80 @@ fn tball_log_replays_the_urdf_tree_the_joints_and_the_flight() {
         }
     }
     assert_eq!(summary["final_hit"], true, "the learned swing hits");
+
+    // The robot's model for Foxglove's URDF layer: /robot_description as
+    // std_msgs/msg/String with the URDF in `data`, once, before the frames.
+    let descriptions: Vec<&Msg> = on(&msgs, "/robot_description").collect();
+    assert_eq!(descriptions.len(), 1);
+    assert_eq!(descriptions[0].schema, "std_msgs/msg/String");
+    assert_eq!(descriptions[0].json["data"], URDF);
+    assert!(descriptions[0].log_time <= imitated_start);
+
+    // Must show: the log cut at five times of the final swing (start,
+    // contact, mid-flight, landing, end of the log): the latest /scene and
+    // the latest /tf at each time draw the arm, the bat and the ball (a
+    // viewer that seeks keeps only the latest message of each topic).
+    let release = on(&msgs, "/scene")
+        .filter(|m| m.log_time >= learned_start)
+        .find(|m| {
+            m.json["entities"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|e| e["id"] == "flight")
+        })
+        .map(|m| m.log_time)
+        .expect("a flight update");
+    let landing = ball["final"].last().unwrap().0;
+    let landing = ball["final"]
+        .iter()
+        .find(|(_, p)| p == &ball["final"].last().unwrap().1)
+        .map_or(landing, |(t, _)| *t);
+    let end = msgs.iter().map(|m| m.log_time).max().unwrap();
+    let shape_links: std::collections::BTreeSet<&str> = joints
+        .iter()
+        .map(|j| j.child.as_str())
+        .chain([root])
+        .filter(|l| URDF.contains(&format!("<link name=\"{l}\">")))
+        .collect();
+    for (what, t) in [
+        ("start", learned_start),
+        ("contact", release),
+        ("mid-flight", (release + landing) / 2),
+        ("landing", landing),
+        ("end", end),
+    ] {
+        let latest = |topic: &'static str| -> &Msg {
+            on(&msgs, topic)
+                .filter(|m| m.log_time <= t)
+                .last()
+                .unwrap_or_else(|| panic!("{what}: no {topic} before {t}"))
+        };
+        let scene = latest("/scene");
+        let frames: std::collections::BTreeSet<&str> = scene.json["entities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["frame_id"].as_str().unwrap())
+            .collect();
+        for link in shape_links.iter().copied().chain(["ball"]) {
+            assert!(
+                frames.contains(link),
+                "{what}: /scene lacks {link}: {frames:?}"
+            );
+        }
+        assert!(frames.contains("bat_link"), "{what}: no bat");
+        let tf = latest("/tf");
+        let children: std::collections::BTreeSet<&str> = tf.json["transforms"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t["child_frame_id"].as_str().unwrap())
+            .collect();
+        for frame in parent_of.keys() {
+            assert!(children.contains(frame), "{what}: /tf lacks {frame}");
+        }
+    }
 
     // /joint_states (measured) and /joint_states/desired: the 7 URDF joints
     // with positions and velocities, one message per frame.
@@ -391,4 +465,46 @@ fn the_urdf_of_urdf_is_attached_under_its_file_name() {
         .map(|i| mcap::read::attachment(&bytes, i).unwrap().name)
         .collect();
     assert_eq!(names, ["my_arm.urdf"]);
+}
+
+#[test]
+fn a_multi_seed_log_is_in_time_order_and_names_its_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tball.mcap");
+    json_out(&[
+        "tball",
+        "--rollouts",
+        "15",
+        "--batch",
+        "15",
+        "--seeds",
+        "2",
+        "--seed",
+        "3",
+        "--json",
+        "--log",
+        path.to_str().unwrap(),
+    ]);
+    let bytes = std::fs::read(&path).unwrap();
+    let mut last = 0;
+    let mut labels = std::collections::BTreeSet::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        assert!(
+            m.log_time >= last,
+            "{} at {} after {last}: the log jumps back",
+            m.channel.topic,
+            m.log_time
+        );
+        last = m.log_time;
+        if m.channel.topic == "/scene" {
+            let json: Value = serde_json::from_slice(&m.data).unwrap();
+            for e in json["entities"].as_array().unwrap() {
+                for kv in e["metadata"].as_array().unwrap() {
+                    labels.insert(kv["value"].as_str().unwrap().to_string());
+                }
+            }
+        }
+    }
+    assert!(labels.contains("final, seed 3"), "{labels:?}");
 }

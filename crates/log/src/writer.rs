@@ -62,6 +62,9 @@ struct Clock {
     /// Start of the movement clock, fixed by
     /// [`RunLog::set_movement_start_after`] or by the first movement message.
     movement_start_ns: Option<u64>,
+    /// Iterations added to every learning record's iteration for its log
+    /// time ([`RunLog::continue_learning_clock`]).
+    learning_offset: u64,
 }
 
 impl std::fmt::Debug for RunLog {
@@ -280,11 +283,21 @@ impl RunLog {
         iteration: u64,
         message: &T,
     ) -> Result<(), LogError> {
-        let time = iteration_time_ns(iteration);
+        let time = iteration_time_ns(iteration.saturating_add(self.clock.learning_offset));
         self.write(channel, time, message)?;
         let last = &mut self.clock.last_learning_ns;
         *last = Some(last.map_or(time, |l| l.max(time)));
         Ok(())
+    }
+
+    /// Continues the learning clock after the records written so far: the
+    /// next learning record of iteration `i` is logged one period after the
+    /// latest one plus `i` periods, so runs logged one after the other (the
+    /// seeds of `tball`) stay in time order instead of starting again at 0.
+    pub fn continue_learning_clock(&mut self) {
+        if let Some(last) = self.clock.last_learning_ns {
+            self.clock.learning_offset = last / super::channels::ITERATION_PERIOD_NS + 1;
+        }
     }
 
     /// Fixes the start of the movement clock for learning records up to
@@ -338,7 +351,31 @@ impl RunLog {
         run: &str,
         record: &IterationRecord,
     ) -> Result<(), LogError> {
-        let ch = self.cached_channel::<IterationRecord>(run_topic(run, ITERATION_TOPIC))?;
+        let topic = run_topic(run, ITERATION_TOPIC);
+        let ch = match self.topics.get(&topic) {
+            Some(&id) => id,
+            None => {
+                // The schema declares only what this log's records fill: no
+                // `extras` in a learn or compare log, no `gap` where the
+                // optimum is unknown (T-ball), as the first record shows.
+                let mut schema = <IterationRecord as LogMessage>::json_schema();
+                if let Some(props) = schema["properties"].as_object_mut() {
+                    if record.extras.is_empty() {
+                        props.remove("extras");
+                    }
+                    if !record.gap.is_finite() {
+                        props.remove("gap");
+                    }
+                }
+                let id = self.add_channel(
+                    &topic,
+                    <IterationRecord as LogMessage>::SCHEMA_NAME,
+                    &schema.to_string(),
+                )?;
+                self.topics.insert(topic, id);
+                id
+            }
+        };
         self.write_learning(ch, record.iteration, record)
     }
 

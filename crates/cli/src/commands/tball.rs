@@ -21,9 +21,9 @@ use crate::experiment::tball::{
 };
 use crate::experiment::tball_method::StepShrink;
 use crate::experiment::tball_methods::{MethodOptions, build, dof_weight_scales, resolve};
-use motorskill_io::install::{install_files, lock_folder};
 use crate::observers::interrupt_flag;
 use crate::settings::{StepKind, parse_method};
+use motorskill_io::install::{install_files, lock_folder};
 use motorskill_io::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_count, check_range,
     check_threads,
@@ -121,7 +121,7 @@ pub struct TballArgs {
     /// throughout [default: native].
     #[arg(long, value_enum)]
     pub arm_dynamics: Option<ArmDynamicsArg>,
-    /// Write an MCAP log: learning channels, and the best swing as a Foxglove 3-D scene.
+    /// Write an MCAP log: learning channels, and the imitated and the final swing (of the first seed) as a Foxglove 3-D scene.
     #[arg(long)]
     pub log: Option<PathBuf>,
     /// Print one JSON summary object on stdout.
@@ -398,6 +398,11 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         let seed = args.seed + i as u64;
         let config = base.seed(seed);
         let mut method = make_method()?;
+        // Each seed's records after the previous seed's: the log stays in
+        // time order.
+        if let Some(l) = log.as_mut() {
+            l.continue_learning_clock();
+        }
         let run_name = if args.seeds == 1 {
             String::new()
         } else {
@@ -456,7 +461,10 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         // The scenes after all learning records, so the log stays in time
         // order: the imitated swing and the first seed's final swing.
         if let Some(first) = runs.first() {
-            write_swing_scenes(&mut l, &task, &first.theta)?;
+            let seed = (runs.len() > 1 || args.seeds > 1)
+                .then(|| first.summary["seed"].as_u64())
+                .flatten();
+            write_swing_scenes(&mut l, &task, &first.theta, seed)?;
         }
         l.set_results(&summary);
         l.finish_in_place()?;

@@ -159,7 +159,9 @@ impl MedianRecord {
             gap: p.median,
             gap_q25: p.q25,
             gap_q75: p.q75,
-            log10_rollouts: (p.rollouts as f64).log10(),
+            // At iteration 0 (no rollouts yet) the point sits at 1 rollout,
+            // where a logarithmic axis starts.
+            log10_rollouts: (p.rollouts.max(1) as f64).log10(),
             log10_gap: p.median.log10(),
             log10_gap_q25: p.q25.log10(),
             log10_gap_q75: p.q75.log10(),
@@ -184,7 +186,7 @@ impl LogMessage for MedianRecord {
                 "gap": number("Median of the normalised gap (absent when infinite)"),
                 "gap_q25": number("Lower quartile of the gap"),
                 "gap_q75": number("Upper quartile of the gap"),
-                "log10_rollouts": number("log10 of rollouts"),
+                "log10_rollouts": number("log10 of rollouts (of 1 at iteration 0, where no rollout is used yet)"),
                 "log10_gap": number("log10 of the median gap"),
                 "log10_gap_q25": number("log10 of the lower quartile"),
                 "log10_gap_q75": number("log10 of the upper quartile")
@@ -417,6 +419,9 @@ fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir, FolderLock)> {
     }
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    if created {
+        motorskill_io::signals::register_empty_dir_cleanup(dir);
+    }
     // The folder and its log, locked for the whole run (a second compare,
     // or `learn --log DIR/compare.mcap`, stops at once).
     let staging = lock_folder(dir, &OUTPUT_FILES).and_then(|lock| {
@@ -527,10 +532,8 @@ pub fn run(opts: &CompareOptions) -> Result<Staged> {
     check_records(records, params)?;
     let (created, staging, lock) = prepare_out(&opts.out)?;
     // A second signal ends compare at once: the staging folder goes with it,
-    // and the output folder if this run created it and it is still empty.
-    if created {
-        motorskill_io::signals::register_empty_dir_cleanup(&opts.out);
-    }
+    // and the output folder if this run created it and it is still empty
+    // (registered in `prepare_out` before the locks, so they go first).
     let cleanup = motorskill_io::signals::register_cleanup(staging.path());
     let result = pool.install(|| compare_into(opts, &configs, &tasks, tune_budget, staging.path()));
     match result {

@@ -209,16 +209,21 @@ pub const SWING_GAP_S: f64 = 1.0;
 /// Writes the T-ball scene of a log: the URDF as an attachment, then on
 /// `/tf`, `/scene`, `/joint_states` and `/joint_states/desired`
 /// ([`motorskill_log::foxglove::swing`]) the imitated swing from 0 s of the
-/// movement clock and the learned swing `learned_theta` (the final θ of the
+/// movement clock (with the URDF on `/robot_description`) and the learned
+/// swing `learned_theta` (the final θ of the
 /// first seed, whose distance the summary reports as `final_distance`) from the
 /// next whole second at least [`SWING_GAP_S`] after the imitated ball
 /// landed. Each swing runs the whole episode and then the ball's flight
 /// until it lands. Returns the movement-clock start (s) of the learned
 /// swing.
+///
+/// The learned swing is labelled `final` (`final, seed S` when the log holds
+/// several seeds, `seed` set): it is the final θ, not the best one seen.
 pub fn write_swing_scenes(
     log: &mut RunLog,
     task: &TballTask,
     learned_theta: &[f64],
+    seed: Option<u64>,
 ) -> Result<f64> {
     let (name, media_type) = urdf_attachment(task);
     log.attach(&name, media_type, task.sim().urdf().as_bytes())?;
@@ -228,15 +233,21 @@ pub fn write_swing_scenes(
         let how = SwingScene {
             label: "imitated",
             start,
+            urdf: Some(task.sim().urdf()),
         };
         let end = write_swing_scene(log, rec, &how)?;
         start = (end + SWING_GAP_S).ceil();
     }
     let learned = task.swing(learned_theta, true)?;
     if let Some(rec) = &learned.episode.recording {
+        let label = match seed {
+            Some(seed) => format!("final, seed {seed}"),
+            None => "final".to_string(),
+        };
         let how = SwingScene {
-            label: "learned",
+            label: &label,
             start,
+            urdf: None,
         };
         write_swing_scene(log, rec, &how)?;
     }

@@ -9,6 +9,36 @@ use crate::channels::ChannelId;
 use crate::error::LogError;
 use crate::writer::RunLog;
 
+/// Topic of the robot's URDF, as Foxglove's URDF layer reads it.
+pub const ROBOT_DESCRIPTION_TOPIC: &str = "/robot_description";
+/// Schema name of [`RobotDescription`]: one of the two Foxglove's URDF layer
+/// accepts on `/robot_description` (`std_msgs/String`, `std_msgs/msg/String`).
+pub const ROBOT_DESCRIPTION_SCHEMA: &str = "std_msgs/msg/String";
+
+/// A `std_msgs/msg/String` message: the URDF text in `data`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RobotDescription {
+    /// The URDF (XML text).
+    pub data: String,
+}
+
+/// Adds the `/robot_description` channel ([`ROBOT_DESCRIPTION_SCHEMA`],
+/// JSON with the JSON schema of its one string field `data`).
+pub fn add_robot_description_channel(log: &mut RunLog) -> Result<ChannelId, LogError> {
+    let schema = serde_json::json!({
+        "title": ROBOT_DESCRIPTION_SCHEMA,
+        "description": "The robot's URDF as text (std_msgs/msg/String), read by Foxglove's URDF layer",
+        "type": "object",
+        "properties": { "data": { "type": "string", "description": "URDF (XML)" } },
+        "required": ["data"],
+    });
+    log.add_channel(
+        ROBOT_DESCRIPTION_TOPIC,
+        ROBOT_DESCRIPTION_SCHEMA,
+        &schema.to_string(),
+    )
+}
+
 /// Adds a `foxglove.FrameTransforms` channel on `topic` (e.g. `"/tf"`).
 pub fn add_frame_transforms_channel(log: &mut RunLog, topic: &str) -> Result<ChannelId, LogError> {
     log.add_channel_for::<FrameTransforms>(topic)

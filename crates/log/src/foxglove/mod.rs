@@ -59,8 +59,9 @@ pub mod swing;
 mod tests;
 
 pub use channels::{
-    add_frame_transforms_channel, add_joint_states_channel, add_scene_update_channel,
-    write_frame_transforms, write_joint_states, write_scene_update,
+    ROBOT_DESCRIPTION_SCHEMA, ROBOT_DESCRIPTION_TOPIC, RobotDescription,
+    add_frame_transforms_channel, add_joint_states_channel, add_robot_description_channel,
+    add_scene_update_channel, write_frame_transforms, write_joint_states, write_scene_update,
 };
 pub use geometry::{
     Color, Duration, FrameTransform, FrameTransforms, Point3, Pose, Quaternion, Timestamp, Vector3,

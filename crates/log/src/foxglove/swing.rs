@@ -13,12 +13,22 @@
 //!   world poses); and `world → ball`. After the release the ball follows
 //!   the ballistic flight from which the task computes the distance p_x
 //!   ([`Recording::flight`]), at the same rate, until it lands
-//!   (`z = ground_z`); those later frames carry `world → ball` only;
+//!   (`z = ground_z`). Every message carries the whole tree (the links at
+//!   their last recorded pose while the ball flies on, the ball at its last
+//!   pose after it landed), so a viewer that seeks (and keeps only the
+//!   latest message of a topic) still draws the arm, the bat and the ball;
 //! * `/scene` (`foxglove.SceneUpdate`): at the swing's start, a deletion of
 //!   all earlier entities, the collision shapes as entities frame-locked to
 //!   their links (the ball to `ball`, the tee to `world`) and a text label;
-//!   at the release, the flight path as a `foxglove.LinePrimitive` line strip
-//!   in `world` with the distance written at the landing point;
+//!   at the release, the same entities again with the flight path as a
+//!   `foxglove.LinePrimitive` line strip in `world` and the distance written
+//!   at the landing point (every update holds the whole entity set);
+//! * `/robot_description` (`std_msgs/msg/String`, JSON `{"data": URDF}`):
+//!   the URDF at the swing's start, the topic and schema that Foxglove's and
+//!   Lichtblick's 3-D panel reads for its URDF layer (`Urdfs.ts`: topic
+//!   `/robot_description`, schemas `std_msgs/String` or
+//!   `std_msgs/msg/String`, the text in the field `data`); its links are
+//!   the frames of `/tf`, so the user's URDF renders from the log alone;
 //! * `/joint_states` (`foxglove.JointStates`): per frame, the measured
 //!   positions and velocities of the URDF's actuated joints (by their URDF
 //!   names);
@@ -47,8 +57,9 @@ use std::collections::BTreeMap;
 use motorskill_sim::tball::{Recording, ShapeKind};
 
 use super::channels::{
-    add_frame_transforms_channel, add_joint_states_channel, add_scene_update_channel,
-    write_frame_transforms, write_joint_states, write_scene_update,
+    RobotDescription, add_frame_transforms_channel, add_joint_states_channel,
+    add_robot_description_channel, add_scene_update_channel, write_frame_transforms,
+    write_joint_states, write_scene_update,
 };
 use super::geometry::{
     Color, FrameTransform, FrameTransforms, Pose, Quaternion, Timestamp, Vector3,
@@ -78,12 +89,15 @@ pub const BALL_FRAME: &str = "ball";
 /// How [`write_swing_scene`] writes one swing.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SwingScene<'a> {
-    /// Name of the swing (e.g. `"imitated"`, `"learned"`): the `swing`
+    /// Name of the swing (e.g. `"imitated"`, `"final"`): the `swing`
     /// metadata of its entities and its label.
     pub label: &'a str,
     /// Time (s) of the swing's `t = 0` on the log's movement clock
     /// ([`RunLog::movement_time_ns`]).
     pub start: f64,
+    /// The robot's URDF, written on `/robot_description` at the swing's
+    /// start (see the module docs), if given.
+    pub urdf: Option<&'a str>,
 }
 
 fn vec3(v: [f64; 3]) -> Vector3 {
@@ -259,6 +273,15 @@ pub fn write_swing_scene(
     let start = stamp(rec.times.first().copied().unwrap_or(0.0));
     let release = rec.flight.first().map(|f| at(f.t));
 
+    // The robot's model for Foxglove's URDF layer, before its frames.
+    if let Some(urdf) = how.urdf {
+        let description = add_robot_description_channel(log)?;
+        let message = RobotDescription {
+            data: urdf.to_string(),
+        };
+        log.write(description, start.as_nanos(), &message)?;
+    }
+
     // The scene first, so the entities exist when the frames play.
     let mut entities = shape_entities(rec, start, how.label);
     let flight = rec
@@ -268,6 +291,11 @@ pub fn write_swing_scene(
     if let Some(f) = flight.as_ref().filter(|f| f.timestamp == start) {
         entities.push(f.clone());
     }
+    // Every update carries the whole entity set (a viewer that seeks shows
+    // the latest update only): the one at the release repeats the shapes.
+    let shapes_at_release = flight
+        .as_ref()
+        .map(|f| shape_entities(rec, f.timestamp, how.label));
     let update = SceneUpdate {
         deletions: vec![SceneEntityDeletion {
             timestamp: start,
@@ -304,14 +332,38 @@ pub fn write_swing_scene(
             .push(transform(ts, WORLD_FRAME, BALL_FRAME, ball));
     }
     let mut flight = flight.filter(|f| f.timestamp != start);
+    let mut shapes_at_release = shapes_at_release;
     let mut last = 0;
-    for (ns, (frame, transforms)) in frames {
+    // Every transforms message carries the whole tree (the latest one is all
+    // a viewer keeps after a seek): the links at their last recorded pose
+    // during the flight, the ball at its last pose after the landing.
+    let mut last_frame: Option<usize> = None;
+    let mut last_ball: Option<Pose> = None;
+    for (ns, (frame, mut transforms)) in frames {
         if let Some(f) = flight.take_if(|f| f.timestamp.as_nanos() <= ns) {
+            let mut entities = shapes_at_release.take().unwrap_or_default();
+            entities.push(f);
             let update = SceneUpdate {
                 deletions: Vec::new(),
-                entities: vec![f],
+                entities,
             };
             write_scene_update(log, scene, &update)?;
+        }
+        let ts = Timestamp::from_nanos(ns);
+        if frame.is_some() {
+            last_frame = frame;
+        } else if let Some(i) = last_frame {
+            let mut links = link_transforms(rec, i, ts);
+            links.append(&mut transforms);
+            transforms = links;
+        }
+        match transforms.iter().find(|t| t.child_frame_id == BALL_FRAME) {
+            Some(b) => last_ball = Some(Pose::new(b.translation, b.rotation)),
+            None => {
+                if let Some(b) = last_ball {
+                    transforms.push(transform(ts, WORLD_FRAME, BALL_FRAME, b));
+                }
+            }
         }
         write_frame_transforms(log, tf, &FrameTransforms { transforms })?;
         if let Some(i) = frame {
