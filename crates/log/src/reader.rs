@@ -114,6 +114,11 @@ fn read_bounded(path: &Path, max: u64) -> Result<Vec<u8>, String> {
     Ok(bytes)
 }
 
+/// Most memory (estimated: 8 bytes per number, 96 per record) that the
+/// records [`read_log`] decodes and keeps may take; a `compare` log at the
+/// defaults takes a few hundred MB.
+pub const MAX_DECODED_BYTES: u64 = 1 << 30;
+
 /// Reads a run log (at most [`motorskill_io::limits::MAX_LOG_BYTES`]): the metadata record (configuration and version) and the
 /// records of every run, typed back. Messages are decoded only on the
 /// standard topics; channels of other schemas are counted but skipped.
@@ -154,6 +159,7 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
     let mut runs: BTreeMap<String, RunContents> = BTreeMap::new();
     let mut points: BTreeMap<String, Vec<TrajectoryPoint>> = BTreeMap::new();
     let mut message_counts: BTreeMap<String, u64> = BTreeMap::new();
+    let mut kept = 0u64;
     for message in BoundedMessages::new(&bytes) {
         let message = message.map_err(|e| read_err(e.to_string()))?;
         let topic = message.channel.topic.as_str();
@@ -170,6 +176,17 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogContents, LogError> {
             continue;
         }
         let data: &[u8] = &message.data;
+        // What is kept, bounded: a small zstd log can decompress to GBs of
+        // θ (`[0,0,…]`, 2 bytes per number in JSON, 8 once decoded). Each
+        // comma is about one decoded number.
+        let commas = data.iter().filter(|&&b| b == b',').count() as u64;
+        kept = kept.saturating_add(96 + 8 * commas);
+        if kept > MAX_DECODED_BYTES {
+            return Err(read_err(format!(
+                "its records would take more than {} MiB once decoded, the limit of what is read",
+                MAX_DECODED_BYTES >> 20
+            )));
+        }
         let decode_err = |e: serde_json::Error| LogError::BadRecord {
             path: path.to_path_buf(),
             topic: topic.to_string(),

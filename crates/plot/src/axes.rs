@@ -4,8 +4,15 @@
 
 use super::series::PanelSpec;
 
-/// Lowest value drawn on a logarithmic y axis.
+/// Lowest value drawn on a logarithmic y axis: smaller values (gaps at the
+/// numerical floor, 1e-13 … 1e-17, which flicker over decades) are drawn at
+/// it, and the axis says so.
 pub const LOG_FLOOR: f64 = 1e-12;
+
+/// Largest magnitude of a coordinate drawn: a point beyond it (a diverged
+/// run at ±1e308) is dropped like a non-finite one, so the axes stay finite
+/// (their padding and ticks overflowed and never ended before).
+pub const MAX_PLOTTED: f64 = 1e100;
 
 /// Cleaned data of one panel: line segments and band polygons per series.
 pub(super) struct CleanSeries {
@@ -28,11 +35,12 @@ fn valid_runs(
     for k in 0..n {
         let xk = x[k];
         let values: Vec<f64> = ys.iter().map(|y| y[k]).collect();
-        let ok = xk.is_finite() && (!x_log || xk > 0.0) && values.iter().all(|v| v.is_finite());
+        let drawable = |v: f64| v.is_finite() && v.abs() <= MAX_PLOTTED;
+        let ok = drawable(xk) && (!x_log || xk > 0.0) && values.iter().all(|v| drawable(*v));
         if ok {
             let values = values
                 .into_iter()
-                .map(|v| if y_log && v <= 0.0 { floor } else { v })
+                .map(|v| if y_log && v < floor { floor } else { v })
                 .collect();
             run.push((xk, values));
         } else if !run.is_empty() {
@@ -43,6 +51,18 @@ fn valid_runs(
         runs.push(run);
     }
     runs
+}
+
+/// Whether a logarithmic y axis of `panel` draws some value (below
+/// [`LOG_FLOOR`]) at the floor: the axis then names the floor.
+pub(super) fn clipped_at_floor(panel: &PanelSpec<'_>) -> bool {
+    panel.y_log
+        && panel.series.iter().any(|s| {
+            let band = s.band.map(|b| [b.lower.as_slice(), b.upper.as_slice()]);
+            s.y.iter()
+                .chain(band.iter().flatten().flat_map(|v| v.iter()))
+                .any(|v| v.is_finite() && *v > 0.0 && *v < LOG_FLOOR)
+        })
 }
 
 pub(super) fn clean_panel(panel: &PanelSpec<'_>, names: &[&str]) -> Vec<CleanSeries> {
@@ -207,6 +227,33 @@ mod tests {
         };
         let clean = clean_panel(&panel, &["a"]);
         assert_eq!(clean[0].segments[0][2], (3.0, 1e-5));
+    }
+
+    #[test]
+    fn huge_values_are_dropped_and_tiny_ones_clipped_at_the_floor() {
+        let x = [1.0, 2.0, 3.0, 4.0];
+        let y = [-1e308, 1.0, 1e308, 2.0];
+        let runs = valid_runs(&x, &[&y], false, false, 1e-3);
+        assert_eq!(runs, vec![vec![(2.0, vec![1.0])], vec![(4.0, vec![2.0])]]);
+        let (a, b) = axis_range([1.0, 2.0].into_iter(), false);
+        assert!(a.is_finite() && b.is_finite());
+        let series = [Series::new(
+            "a",
+            vec![1.0, 2.0, 3.0],
+            vec![1.0, 1e-15, 1e-17],
+        )];
+        let panel = PanelSpec {
+            title: String::new(),
+            x_label: String::new(),
+            y_label: String::new(),
+            x_log: true,
+            y_log: true,
+            series: series.iter().map(SeriesRef::from).collect(),
+        };
+        let clean = clean_panel(&panel, &["a"]);
+        assert_eq!(clean[0].segments[0][1].1, LOG_FLOOR);
+        assert_eq!(clean[0].segments[0][2].1, LOG_FLOOR);
+        assert!(clipped_at_floor(&panel));
     }
 
     #[test]

@@ -25,7 +25,11 @@
 //!   iteration-0 record with 0 rollouts).
 //! * On a logarithmic **y** axis, values ≤ 0 (a gap that reached or overshot
 //!   the optimum) are clamped to a floor one decade below the smallest
-//!   positive value in the figure panel, and never below [`LOG_FLOOR`].
+//!   positive value in the figure panel, and never below [`LOG_FLOOR`];
+//!   positive values below [`LOG_FLOOR`] (gaps at the numerical floor) are
+//!   drawn at it, and the y axis says `(clipped at 10⁻¹²)`.
+//! * Points with a coordinate beyond ±[`MAX_PLOTTED`] (a diverged run) are
+//!   dropped like non-finite ones, so the axes stay finite.
 //! * Arrays of unequal length are truncated to the shortest.
 //!
 //! PNG text is rendered with the bundled DejaVu Sans (`assets/DejaVuSans.ttf`,
@@ -52,7 +56,7 @@ pub mod from_log;
 pub mod render;
 pub mod series;
 
-pub use axes::LOG_FLOOR;
+pub use axes::{LOG_FLOOR, MAX_PLOTTED};
 pub use error::PlotError;
 pub use figures::{learning_curves, movement_plot, xy_plot};
 pub use from_log::{figures_from_log, plot_log};

@@ -9,7 +9,9 @@ use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::axes::{CleanSeries, axis_range, clean_panel, linear_label, log_label};
+use super::axes::{
+    CleanSeries, LOG_FLOOR, axis_range, clean_panel, clipped_at_floor, linear_label, log_label,
+};
 use super::error::PlotError;
 use super::series::{Figure, PanelSpec};
 
@@ -277,24 +279,25 @@ fn draw_panel<DB: DrawingBackend>(
     });
     let (x0, x1) = axis_range(xs, panel.x_log);
     let (y0, y1) = axis_range(ys, panel.y_log);
+    // The floor, named on the axis when a curve is drawn at it.
+    let y_desc = if clipped_at_floor(panel) {
+        format!("{} (clipped at {})", panel.y_label, log_label(LOG_FLOOR))
+    } else {
+        panel.y_label.clone()
+    };
+    let c = (&clean[..], y_desc.as_str());
     match (panel.x_log, panel.y_log) {
-        (true, true) => draw_chart(
-            area,
-            panel,
-            &clean,
-            (x0..x1).log_scale(),
-            (y0..y1).log_scale(),
-        ),
-        (true, false) => draw_chart(area, panel, &clean, (x0..x1).log_scale(), y0..y1),
-        (false, true) => draw_chart(area, panel, &clean, x0..x1, (y0..y1).log_scale()),
-        (false, false) => draw_chart(area, panel, &clean, x0..x1, y0..y1),
+        (true, true) => draw_chart(area, panel, c, (x0..x1).log_scale(), (y0..y1).log_scale()),
+        (true, false) => draw_chart(area, panel, c, (x0..x1).log_scale(), y0..y1),
+        (false, true) => draw_chart(area, panel, c, x0..x1, (y0..y1).log_scale()),
+        (false, false) => draw_chart(area, panel, c, x0..x1, y0..y1),
     }
 }
 
 fn draw_chart<DB, XR, YR>(
     area: &DrawingArea<DB, Shift>,
     panel: &PanelSpec<'_>,
-    clean: &[CleanSeries],
+    (clean, y_desc): (&[CleanSeries], &str),
     x_range: XR,
     y_range: YR,
 ) -> Result<(), String>
@@ -336,7 +339,7 @@ where
     chart
         .configure_mesh()
         .x_desc(panel.x_label.as_str())
-        .y_desc(panel.y_label.as_str())
+        .y_desc(y_desc)
         .axis_desc_style(font(18.0))
         .label_style(font(16.0))
         .x_labels(8)

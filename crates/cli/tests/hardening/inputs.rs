@@ -718,3 +718,91 @@ fn i23_a_urdf_from_a_pipe_or_fifo_is_read_once() {
 fn text_of(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
+
+// ---- issue 23: logs that plot must refuse or draw with finite axes -------
+
+#[test]
+fn i23_plot_of_a_trajectory_at_1e308_ends_with_finite_axes() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("huge.mcap");
+    let mut log = motorskill_log::RunLog::create(&path, &serde_json::json!({}), "0").unwrap();
+    let n = 50;
+    let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
+    let q: Vec<f64> = (0..n)
+        .map(|k| if k % 2 == 0 { -1e308 } else { 1e308 })
+        .collect();
+    let mut q2 = q.clone();
+    q2[3] = 0.5;
+    log.log_trajectory(&motorskill_log::TrajectoryRecord {
+        t,
+        q: q2,
+        qd: q.clone(),
+        qdd: q,
+    })
+    .unwrap();
+    log.finish().unwrap();
+    let out = dir.path().join("figs");
+    let start = Instant::now();
+    let result = Std::new(bin())
+        .args([
+            "plot",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(start.elapsed() < Duration::from_secs(30), "plot hung");
+    if !result.status.success() {
+        one_line(&result, 2, "plot of ±1e308");
+    }
+}
+
+#[test]
+fn i23_a_log_whose_records_decode_to_gigabytes_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bomb.mcap");
+    {
+        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+        let mut w = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .create(file)
+            .unwrap();
+        let schema = w
+            .add_schema("motorskill.IterationRecord", "jsonschema", b"{}")
+            .unwrap();
+        let ch = w
+            .add_channel(schema, "/learning/iteration", "json", &Default::default())
+            .unwrap();
+        // θ of 8 million zeros per record (16 MB of JSON, 64 MB decoded),
+        // 20 records: 1.3 GB decoded from a file of a few hundred kB.
+        let zeros = vec!["0"; 8 << 20].join(",");
+        let data =
+            format!(r#"{{"iteration":0,"rollouts":0,"steps":0,"theta":[{zeros}]}}"#).into_bytes();
+        for k in 0..20u64 {
+            w.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: ch,
+                    sequence: k as u32,
+                    log_time: k,
+                    publish_time: k,
+                },
+                &data,
+            )
+            .unwrap();
+        }
+        w.finish().unwrap();
+    }
+    assert!(
+        std::fs::metadata(&path).unwrap().len() < 2 << 20,
+        "a small file"
+    );
+    let out = limited(&[
+        "plot",
+        path.to_str().unwrap(),
+        "--out",
+        dir.path().join("figs").to_str().unwrap(),
+    ]);
+    let err = one_line(&out, 2, "plot of a decompression bomb");
+    assert!(err.contains("once decoded"), "{err}");
+}
