@@ -420,3 +420,81 @@ fn a_record_in_a_chunk_claiming_a_huge_length_is_an_error() {
     zipped.extend_from_slice(&bytes[content + len..]);
     read_error_of(&zipped);
 }
+
+// ---- issue 23: floats, counts and names from input -----------------------
+
+/// Hostile floats: specials, extremes and ordinary values.
+fn hostile_float() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(f64::NEG_INFINITY),
+        Just(1e308),
+        Just(-1e308),
+        Just(0.0),
+        Just(-0.0),
+        Just(f64::MIN_POSITIVE),
+        -1e6..1e6f64,
+    ]
+}
+
+proptest! {
+    #![proptest_config(cases(24))]
+
+    /// Any pair of limits or any radius or mass in the arm's URDF: the
+    /// simulator is built or refused with an error, never a panic.
+    #[test]
+    fn urdf_values_never_panic(lower in hostile_float(), upper in hostile_float(),
+                               radius in hostile_float(), mass in hostile_float()) {
+        let urdf = motorskill_sim::tball::ARM7_URDF;
+        let lim = urdf.find("<limit lower=").unwrap();
+        let end = lim + urdf[lim..].find("effort=").unwrap();
+        let mut text = format!("{}<limit lower=\"{lower}\" upper=\"{upper}\" {}", &urdf[..lim], &urdf[end..]);
+        let r = text.rfind("<cylinder radius=\"").unwrap() + 18;
+        let q = r + text[r..].find('"').unwrap();
+        text.replace_range(r..q, &format!("{radius}"));
+        let m = text.find("<mass value=\"").unwrap() + 13;
+        let q = m + text[m..].find('"').unwrap();
+        text.replace_range(m..q, &format!("{mass}"));
+        let config = motorskill_sim::tball::TballConfig::default();
+        if let Err(e) = motorskill_sim::tball::TballSim::from_urdf_str(&text, config) {
+            one_bounded_line(&anyhow::Error::new(e));
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(cases(256))]
+
+    /// Error lines never name a hidden working file or folder.
+    #[test]
+    fn error_lines_never_show_hidden_names(prefix in "[a-z/ :]{0,20}", hidden in "[A-Za-z0-9]{1,12}",
+                                           name in "[a-z]{1,8}\\.(csv|svg|mcap)") {
+        let text = format!("{prefix}cannot write /d/.motorskill-compare-{hidden}/{name}: full at path \"/d/.{name}.{hidden}\"");
+        let line = motorskill_io::error_line(&anyhow::anyhow!(text));
+        prop_assert!(!line.contains(".motorskill-"), "{}", line);
+        prop_assert!(!line.contains(" at path "), "{}", line);
+        let shown = format!("/d/{}", name);
+        prop_assert!(line.contains(&shown), "{}", line);
+    }
+
+    /// Any count of URDF elements: the pre-scan counts each kind exactly.
+    #[test]
+    fn urdf_pre_scan_counts_links_and_shapes(links in 0usize..40, shapes in 0usize..40) {
+        let text = format!(
+            "<robot>{}{}</robot>",
+            "<link name=\"l\"/>".repeat(links),
+            "<link name=\"s\"><collision><geometry><box size=\"1 1 1\"/></geometry></collision></link>".repeat(shapes)
+        );
+        let scan = motorskill_cli::urdf_guard::scan(&text, 64);
+        prop_assert_eq!(scan.links, links + shapes);
+        prop_assert_eq!(scan.shapes, shapes);
+    }
+
+    /// The estimate's matrix size: refused exactly above the limit.
+    #[test]
+    fn system_sizes_are_refused_above_the_limit(dim in 0u64..100_000) {
+        let r = motorskill_io::limits::check_system_dim("fuzz", dim);
+        prop_assert_eq!(r.is_ok(), dim <= motorskill_io::limits::MAX_SYSTEM_DIM);
+    }
+}
