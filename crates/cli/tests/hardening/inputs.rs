@@ -503,11 +503,14 @@ fn with_limits(text: &str, limits: &str) -> String {
     format!("{}<limit {limits} {}", &text[..start], &text[end..])
 }
 
+/// An edit of the URDF text.
+type Edit = Box<dyn Fn(&str) -> String>;
+
 #[test]
 fn i23_urdf_values_are_checked_with_the_element_named() {
     let dir = tempfile::tempdir().unwrap();
     // (edit, what the one line names)
-    let cases: Vec<(Box<dyn Fn(&str) -> String>, &str)> = vec![
+    let cases: Vec<(Edit, &str)> = vec![
         (
             Box::new(|t| with_limits(t, "lower=\"-1e308\" upper=\"1e308\"")),
             "<limit lower> is -1e308",

@@ -116,7 +116,7 @@ pub(crate) fn check_urdf_values(robot: &urdf_rs::Robot) -> Result<(), TballError
             )?;
         }
         for (key, v) in [("ixx", i.ixx), ("iyy", i.iyy), ("izz", i.izz)] {
-            if !(v.is_finite() && v >= 0.0 && v < f64::MAX / 4.0) {
+            if !(v.is_finite() && (0.0..f64::MAX / 4.0).contains(&v)) {
                 return Err(bad(format!(
                     "link {name} <inertia {key}> is {}: must be finite and not negative",
                     show(v)
