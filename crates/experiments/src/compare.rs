@@ -90,6 +90,7 @@ pub use crate::runs::{CompareOptions, Config};
 use crate::runs::{Outcome, Progress, run_one, run_settings, task_of};
 use crate::table::{Row, results_csv, results_md, row_of, tuning_rs};
 use crate::tuning::{TUNING_SEED_BASE, Tuned, arms_of, first_points, tune};
+use motorskill_io::install::{FolderLock, install_files, lock_folder};
 use motorskill_io::limits::{
     MAX_BATCH, MAX_ROLLOUTS, MAX_SEEDS, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory,
     check_count, check_range, check_threads, effective_threads,
@@ -157,7 +158,9 @@ impl MedianRecord {
             gap: p.median,
             gap_q25: p.q25,
             gap_q75: p.q75,
-            log10_rollouts: (p.rollouts as f64).log10(),
+            // At iteration 0 (no rollouts yet) the point sits at 1 rollout,
+            // where a logarithmic axis starts.
+            log10_rollouts: (p.rollouts.max(1) as f64).log10(),
             log10_gap: p.median.log10(),
             log10_gap_q25: p.q25.log10(),
             log10_gap_q75: p.q75.log10(),
@@ -182,7 +185,7 @@ impl LogMessage for MedianRecord {
                 "gap": number("Median of the normalised gap (absent when infinite)"),
                 "gap_q25": number("Lower quartile of the gap"),
                 "gap_q75": number("Upper quartile of the gap"),
-                "log10_rollouts": number("log10 of rollouts"),
+                "log10_rollouts": number("log10 of rollouts (of 1 at iteration 0, where no rollout is used yet)"),
                 "log10_gap": number("log10 of the median gap"),
                 "log10_gap_q25": number("log10 of the lower quartile"),
                 "log10_gap_q75": number("log10 of the upper quartile")
@@ -392,7 +395,7 @@ fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
 /// existing `dir` may hold only what an earlier comparison wrote (it is
 /// replaced as a whole by a finished run, see [`Staged::install`]):
 /// anything else is refused, so figures of different runs never mix.
-fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir)> {
+fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir, FolderLock)> {
     let created = !dir.exists();
     if !created {
         if !dir.is_dir() {
@@ -415,12 +418,26 @@ fn prepare_out(dir: &Path) -> Result<(bool, tempfile::TempDir)> {
     }
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-    let staging = tempfile::Builder::new()
-        .prefix(".motorskill-compare-")
-        .tempdir_in(dir)
-        .with_context(|| format!("cannot write to output directory {}", dir.display()));
+    if created {
+        motorskill_io::signals::register_empty_dir_cleanup(dir);
+    }
+    // The folder and its log, locked for the whole run (a second compare,
+    // or `learn --log DIR/compare.mcap`, stops at once).
+    let staging = lock_folder(dir, &OUTPUT_FILES).and_then(|lock| {
+        tempfile::Builder::new()
+            .prefix(".motorskill-compare-")
+            .tempdir_in(dir)
+            .map(|s| (s, lock))
+            .map_err(|e| {
+                anyhow::anyhow!(
+                    "cannot write to output directory {}: {}",
+                    dir.display(),
+                    motorskill_io::output::io_reason(&e)
+                )
+            })
+    });
     match staging {
-        Ok(s) => Ok((created, s)),
+        Ok((s, lock)) => Ok((created, s, lock)),
         Err(e) => {
             if created {
                 let _ = std::fs::remove_dir(dir);
@@ -512,12 +529,10 @@ pub fn run(opts: &CompareOptions) -> Result<Staged> {
         );
     }
     check_records(records, params)?;
-    let (created, staging) = prepare_out(&opts.out)?;
+    let (created, staging, lock) = prepare_out(&opts.out)?;
     // A second signal ends compare at once: the staging folder goes with it,
-    // and the output folder if this run created it and it is still empty.
-    if created {
-        motorskill_io::signals::register_empty_dir_cleanup(&opts.out);
-    }
+    // and the output folder if this run created it and it is still empty
+    // (registered in `prepare_out` before the locks, so they go first).
     let cleanup = motorskill_io::signals::register_cleanup(staging.path());
     let result = pool.install(|| compare_into(opts, &configs, &tasks, tune_budget, staging.path()));
     match result {
@@ -527,9 +542,11 @@ pub fn run(opts: &CompareOptions) -> Result<Staged> {
             staging,
             cleanup,
             out: opts.out.clone(),
+            _lock: lock,
         }),
         Err(e) => {
             drop(staging);
+            drop(lock);
             if created {
                 let _ = std::fs::remove_dir(&opts.out);
             }
@@ -568,6 +585,7 @@ pub struct Staged {
     staging: tempfile::TempDir,
     cleanup: motorskill_io::signals::CleanupToken,
     out: PathBuf,
+    _lock: FolderLock,
 }
 
 impl Staged {
@@ -586,32 +604,22 @@ impl Staged {
             .iter()
             .map(|f| f.file_name().unwrap_or_default().to_os_string())
             .collect();
+        let mut stale = Vec::new();
         if !partial {
             let entries = std::fs::read_dir(&self.out)
                 .with_context(|| format!("cannot read output directory {}", self.out.display()))?;
             for e in entries.flatten() {
                 let name = e.file_name();
                 let s = name.to_string_lossy();
-                let stale = !s.starts_with('.') && is_compare_output(&s) && !names.contains(&name);
-                if stale && e.file_type().is_ok_and(|t| t.is_file()) {
-                    std::fs::remove_file(e.path())
-                        .with_context(|| format!("cannot remove {}", e.path().display()))?;
+                let old = !s.starts_with('.') && is_compare_output(&s) && !names.contains(&name);
+                if old && e.file_type().is_ok_and(|t| t.is_file()) {
+                    stale.push(e.path());
                 }
             }
         }
-        for (f, name) in self.files.iter().zip(&names) {
-            let mut dest = self.out.join(name);
-            if partial && dest.exists() {
-                dest = motorskill_io::output::partial_path(&dest);
-            }
-            if let Ok(m) = std::fs::symlink_metadata(&dest)
-                && !m.is_file()
-            {
-                bail!("cannot write {}: not a regular file", dest.display());
-            }
-            std::fs::rename(f, &dest)
-                .with_context(|| format!("cannot write {}", dest.display()))?;
-        }
+        // One step: a destination that cannot be written changes nothing.
+        let aside = self.staging.path().join(".replaced");
+        install_files(&self.out, &self.files, partial, &stale, &aside)?;
         motorskill_io::signals::forget_cleanup(self.cleanup);
         drop(self.staging);
         Ok(())

@@ -4,6 +4,8 @@
 //!
 //! * [`output`]: output files (atomic replace, devices and FIFOs written
 //!   directly, symlinks followed, modes kept, locks, partial files beside);
+//! * [`install`]: output folders, locked while a run writes them and filled
+//!   in one step from a staging folder;
 //! * [`limits`]: bounds of counts and of input files, read with a limit;
 //! * [`signals`]: SIGINT, SIGTERM and SIGHUP, received on a thread, with the
 //!   cleanup of temporary files on a second signal;
@@ -17,6 +19,7 @@
 
 #![warn(missing_docs)]
 
+pub mod install;
 pub mod limits;
 pub mod output;
 pub mod signals;
@@ -29,7 +32,7 @@ pub mod util;
 pub fn error_line(err: &anyhow::Error) -> String {
     let mut line = String::new();
     for cause in err.chain() {
-        let text = cause.to_string();
+        let text = user_facing(&cause.to_string());
         let text = text.split_whitespace().collect::<Vec<_>>().join(" ");
         if text.is_empty() || line.contains(&text) {
             continue;
@@ -42,9 +45,61 @@ pub fn error_line(err: &anyhow::Error) -> String {
     line
 }
 
+/// `text` with the program's hidden working names taken out, so an error
+/// names only what the user gave: a staging folder component
+/// (`D/.motorskill-compare-XYZ/results.csv` → `D/results.csv`) and a
+/// temporary file's ` at path "…"` (as tempfile words its errors).
+pub fn user_facing(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find(" at path \"") {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + 10..];
+        rest = match after.find('"') {
+            Some(j) => &after[j + 1..],
+            None => "",
+        };
+    }
+    out.push_str(rest);
+    let mut clean = String::with_capacity(out.len());
+    let mut rest = out.as_str();
+    while let Some(i) = rest.find("/.motorskill-") {
+        let after = &rest[i + 1..];
+        match after.find('/') {
+            // A hidden folder inside a path: drop the component.
+            Some(j) if !after[..j].contains(char::is_whitespace) => {
+                clean.push_str(&rest[..i]);
+                rest = &after[j..];
+            }
+            _ => {
+                clean.push_str(&rest[..i + 1]);
+                rest = after;
+            }
+        }
+    }
+    clean.push_str(rest);
+    clean
+}
+
 #[cfg(test)]
 mod tests {
     use super::error_line;
+
+    #[test]
+    fn hidden_working_names_are_taken_out() {
+        use super::user_facing;
+        assert_eq!(
+            user_facing("cannot write /d/cmp/.motorskill-compare-Ab1/results.csv: full"),
+            "cannot write /d/cmp/results.csv: full"
+        );
+        assert_eq!(
+            user_facing(
+                "cannot write figure f.svg: No space left on device (os error 28) at path \"/d/.f.svg.x1.svg\""
+            ),
+            "cannot write figure f.svg: No space left on device (os error 28)"
+        );
+        assert_eq!(user_facing("plain text"), "plain text");
+    }
 
     #[test]
     fn error_line_does_not_repeat_causes() {

@@ -329,12 +329,14 @@ impl OutputFile {
         let (sink, lock) = match target.kind {
             TargetKind::Stdout => (Sink::Stdout(std::io::stdout()), None),
             TargetKind::Special => {
-                let file = OpenOptions::new()
-                    .write(true)
-                    .open(&target.path)
-                    .map_err(|e| {
-                        anyhow::anyhow!("cannot write {}: {}", shown.display(), io_reason(&e))
-                    })?;
+                // Opening a FIFO blocks until a reader comes: a signal
+                // meanwhile ends the program at once.
+                let file = crate::signals::while_blocked(|| {
+                    OpenOptions::new().write(true).open(&target.path)
+                })
+                .map_err(|e| {
+                    anyhow::anyhow!("cannot write {}: {}", shown.display(), io_reason(&e))
+                })?;
                 (Sink::Direct(file), None)
             }
             TargetKind::Regular => {
@@ -563,6 +565,20 @@ pub fn write_output(path: &Path, contents: &[u8], what: &str) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn io_reasons_keep_the_os_words_and_drop_paths() {
+        let full = std::io::Error::from_raw_os_error(28);
+        assert!(io_reason(&full).contains("No space left on device"));
+        // As tempfile wraps an error: the reason kept, the path dropped.
+        let wrapped = std::io::Error::new(
+            std::io::ErrorKind::StorageFull,
+            format!("{full} at path \"/d/.motorskill-x.tmp\""),
+        );
+        let r = io_reason(&wrapped);
+        assert!(r.contains("No space left on device"), "{r}");
+        assert!(!r.contains(".motorskill"), "{r}");
+    }
 
     #[test]
     fn partial_names_stay_within_255_bytes() {

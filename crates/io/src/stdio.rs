@@ -20,11 +20,22 @@ pub enum StdoutError {
 
 /// The reason of an I/O error without any path in it (e.g. "No space left
 /// on device (os error 28)"), so messages never show temporary names.
+///
+/// An error that wraps another with its path (tempfile's "… at path
+/// \"/d/.tmpXYZ\"") keeps the wrapped reason, the OS's words included, and
+/// loses the path.
 pub fn io_reason(e: &std::io::Error) -> String {
-    match e.raw_os_error() {
-        Some(code) => std::io::Error::from_raw_os_error(code).to_string(),
-        None => std::io::Error::from(e.kind()).to_string(),
+    if let Some(code) = e.raw_os_error() {
+        return std::io::Error::from_raw_os_error(code).to_string();
     }
+    if let Some(inner) = e.get_ref() {
+        let text = inner.to_string();
+        let reason = text.split(" at path ").next().unwrap_or_default().trim();
+        if !reason.is_empty() && !reason.contains(".motorskill-") {
+            return reason.to_string();
+        }
+    }
+    std::io::Error::from(e.kind()).to_string()
 }
 
 /// The exit code of a closed standard output, 128 + SIGPIPE, as a shell

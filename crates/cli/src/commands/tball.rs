@@ -23,6 +23,7 @@ use motorskill_experiments::tball::{
 };
 use motorskill_experiments::tball_methods::{MethodFlags, build, dof_weight_scales, resolve};
 use motorskill_experiments::settings::{MethodParser, step_parser};
+use motorskill_io::install::{install_files, lock_folder};
 use motorskill_io::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_count, check_range,
     check_threads,
@@ -122,7 +123,7 @@ pub struct TballArgs {
     /// throughout [default: native].
     #[arg(long, value_enum)]
     pub arm_dynamics: Option<ArmDynamicsArg>,
-    /// Write an MCAP log: learning channels, and the best swing as a Foxglove 3-D scene.
+    /// Write an MCAP log: learning channels, and the imitated and the final swing (of the first seed) as a Foxglove 3-D scene.
     #[arg(long)]
     pub log: Option<PathBuf>,
     /// Print one JSON summary object on stdout.
@@ -186,10 +187,13 @@ pub fn build_sim(args: &TballArgs) -> Result<TballSim> {
         };
     }
     let sim = match &args.urdf {
-        // Size and nesting checked before the XML parser sees it.
+        // Read once (a pipe or FIFO can be read only once), size, nesting
+        // and counts checked before the XML parser sees it.
         Some(path) => {
-            crate::urdf_guard::read_urdf(path)?;
-            TballSim::from_urdf_file(path, config)?
+            let text = crate::urdf_guard::read_urdf(path)?;
+            TballSim::from_urdf_str(&text, config)
+                .with_context(|| format!("URDF {}", path.display()))?
+                .with_urdf_path(path)
         }
         None => TballSim::from_urdf_str(ARM7_URDF, config)?,
     };
@@ -207,6 +211,43 @@ pub fn run(args: &TballArgs) -> Result<()> {
     {
         let _ = std::fs::remove_dir_all(dir);
     }
+    result
+}
+
+/// Writes the curves ([`write_curves`]) into a staging folder inside `dir`
+/// and moves them into place in one step ([`install_files`]); an
+/// interrupted run (`partial`) keeps the files of an earlier run and writes
+/// its own beside them as `NAME.partial.EXT`.
+fn install_curves(
+    dir: &std::path::Path,
+    distance: &crate::experiment::tball::QuartileCurve,
+    ret: &crate::experiment::tball::QuartileCurve,
+    seeds: usize,
+    method: &str,
+    partial: bool,
+) -> Result<()> {
+    let staging = tempfile::Builder::new()
+        .prefix(".motorskill-tball-")
+        .tempdir_in(dir)
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "cannot write to output directory {}: {}",
+                dir.display(),
+                motorskill_io::output::io_reason(&e)
+            )
+        })?;
+    let token = motorskill_io::signals::register_cleanup(staging.path());
+    let result = (|| -> Result<()> {
+        write_curves(staging.path(), distance, ret, seeds, method)?;
+        let mut files: Vec<PathBuf> = std::fs::read_dir(staging.path())?
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.is_file())
+            .collect();
+        files.sort();
+        install_files(dir, &files, partial, &[], &staging.path().join(".replaced"))
+    })();
+    motorskill_io::signals::forget_cleanup(token);
     result
 }
 
@@ -285,11 +326,16 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         grow_below: args.grow_below,
         batch_max: args.batch_max,
     })?;
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-        check_writable(&dir.join("tball_curve.csv"))?;
-    }
+    // The folder locked for the whole run: a second run into it stops at once.
+    let _folder_lock = match &args.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+            check_writable(&dir.join("tball_curve.csv"))?;
+            Some(lock_folder(dir, &[])?)
+        }
+        None => None,
+    };
     let sim = build_sim(args)?;
     let task = TballTask::new(sim)?.with_noise(TballNoise {
         sharing: match args.noise.unwrap_or(NoiseArg::Shared) {
@@ -364,6 +410,11 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         let seed = args.seed + i as u64;
         let config = base.seed(seed);
         let mut method = make_method()?;
+        // Each seed's records after the previous seed's: the log stays in
+        // time order.
+        if let Some(l) = log.as_mut() {
+            l.continue_learning_clock();
+        }
         let run_name = if args.seeds == 1 {
             String::new()
         } else {
@@ -389,10 +440,17 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     }
     let elapsed = start.elapsed().as_secs_f64();
     let (distance, ret) = seed_curves(&runs);
-    if let Some(dir) = &args.out {
-        write_curves(dir, &distance, &ret, runs.len(), resolved.method.name())?;
-    }
     let interrupted = runs.iter().any(|r| r.interrupted);
+    if let Some(dir) = &args.out {
+        install_curves(
+            dir,
+            &distance,
+            &ret,
+            runs.len(),
+            resolved.method.name(),
+            interrupted,
+        )?;
+    }
     let mut summary = if runs.len() == 1 {
         runs[0].summary.clone()
     } else {
@@ -408,12 +466,17 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     summary["imitation_tracking_rms"] = serde_json::json!(imitation.episode.tracking_rms);
     summary["imitation_tracking_max"] = serde_json::json!(imitation.episode.tracking_max);
     summary["elapsed_s"] = serde_json::json!(elapsed);
+    // Whether the run as a whole was stopped early (each seed has its own flag).
+    summary["interrupted"] = serde_json::json!(interrupted);
     let mut written = None;
     if let Some(mut l) = log {
         // The scenes after all learning records, so the log stays in time
         // order: the imitated swing and the first seed's final swing.
         if let Some(first) = runs.first() {
-            write_swing_scenes(&mut l, &task, &first.theta)?;
+            let seed = (runs.len() > 1 || args.seeds > 1)
+                .then(|| first.summary["seed"].as_u64())
+                .flatten();
+            write_swing_scenes(&mut l, &task, &first.theta, seed)?;
         }
         l.set_results(&summary);
         l.finish_in_place()?;

@@ -30,6 +30,7 @@ mod recording;
 mod sim;
 mod stepper;
 mod trajectory;
+mod validate;
 mod world;
 
 pub use ballistics::{FlightPoint, ballistic_flight, ballistic_landing_time, ballistic_landing_x};
@@ -45,6 +46,7 @@ pub use motion::{ArmMotion, ArmTrajectory};
 pub use recording::{Pose, Recording, ShapeInfo, ShapeKind};
 pub use sim::{TballSim, demonstration_swing};
 pub use trajectory::JointTrajectory;
+pub use validate::{MAX_JOINT_LIMIT, MAX_LENGTH};
 
 /// Number of actuated joints of the arm (and of motor primitives).
 pub const NUM_JOINTS: usize = 7;
