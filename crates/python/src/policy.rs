@@ -125,36 +125,43 @@ impl Model {
         let k = self.params();
         let (steps, dofs) = (self.steps(), self.dofs());
         let shared = thetas.len() == k;
-        let results: Vec<Result<MultiRollout, PrimitiveError>> = (0..n)
-            .into_par_iter()
-            .map(|m| {
-                let th = if shared {
-                    thetas
-                } else {
-                    &thetas[m * k..(m + 1) * k]
-                };
-                let mut out = MultiRollout::default();
-                self.run_one(th, noise.map(|nz| (nz, m)), &mut out)?;
-                Ok(out)
-            })
-            .collect();
+        let per = steps * dofs;
+        let per_scores = if noise.is_some() { steps * k } else { 0 };
         let mut t = Trajectories {
             n,
             steps,
             dofs,
             params: k,
-            q: Vec::with_capacity(n * steps * dofs),
-            qd: Vec::with_capacity(n * steps * dofs),
-            qdd: Vec::with_capacity(n * steps * dofs),
-            scores: Vec::with_capacity(if noise.is_some() { n * steps * k } else { 0 }),
+            q: vec![0.0; n * per],
+            qd: vec![0.0; n * per],
+            qdd: vec![0.0; n * per],
+            scores: vec![0.0; n * per_scores],
         };
-        for r in results {
-            let r = r?;
-            t.q.extend_from_slice(&r.q);
-            t.qd.extend_from_slice(&r.qd);
-            t.qdd.extend_from_slice(&r.qdd);
-            t.scores.extend_from_slice(&r.scores);
-        }
+        // Each rollout writes its own slices of the batch; one rollout
+        // buffer per worker thread, reused.
+        let mut scores_chunks: Vec<&mut [f64]> = if per_scores > 0 {
+            t.scores.chunks_mut(per_scores).collect()
+        } else {
+            (0..n).map(|_| &mut [][..]).collect()
+        };
+        t.q.par_chunks_mut(per.max(1))
+            .zip(t.qd.par_chunks_mut(per.max(1)))
+            .zip(t.qdd.par_chunks_mut(per.max(1)))
+            .zip(scores_chunks.par_iter_mut())
+            .enumerate()
+            .try_for_each_init(MultiRollout::default, |out, (m, (((q, qd), qdd), sc))| {
+                let th = if shared {
+                    thetas
+                } else {
+                    &thetas[m * k..(m + 1) * k]
+                };
+                self.run_one(th, noise.map(|nz| (nz, m)), out)?;
+                q.copy_from_slice(&out.q);
+                qd.copy_from_slice(&out.qd);
+                qdd.copy_from_slice(&out.qdd);
+                sc.copy_from_slice(&out.scores);
+                Ok::<(), PrimitiveError>(())
+            })?;
         Ok(t)
     }
 
