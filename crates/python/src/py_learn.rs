@@ -14,13 +14,15 @@
 //! sent to Python (the loop ends without running it).
 
 use std::ops::ControlFlow;
+use std::path::PathBuf;
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use motorskill_estimators::EstimatorError;
 use motorskill_estimators::learn::{
-    Batch, InvalidOption, IterationInfo, LearnConfig, LearnError, Method, Problem, Request, Sample,
-    Task, TaskError, Update, learn as run_loop,
+    Batch, InvalidOption, IterationInfo, LearnConfig, LearnError, Method, Observer, Problem,
+    Request, Sample, Task, TaskError, Update, learn as run_loop,
 };
+use motorskill_log::{LogObserver, RunLog};
 use motorskill_primitives::exploration::Exploration;
 use motorskill_primitives::rollout::NoiseSharing;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -96,6 +98,9 @@ pub struct LearnResult {
     /// Noise-free return at every update (the start first), (U + 1,).
     #[pyo3(get)]
     history_returns: Py<PyAny>,
+    /// The MCAP log written, if one was asked for.
+    #[pyo3(get)]
+    log: Option<PathBuf>,
 }
 
 #[pymethods]
@@ -420,9 +425,13 @@ fn loop_error(e: LearnError) -> PyErr {
 /// gpomdp, enac, enac-tv; σ0 of the perturbations for cmaes, pibb, power,
 /// pgpe, more; the perturbation δ for fd. `callback(iteration, rollouts,
 /// noise_free_return, theta)` is called after every update; returning
-/// True stops the run.
+/// True stops the run. `log` writes the run's MCAP log (the CLI's
+/// [`LogObserver`]: one iteration record and the rollout returns per
+/// update, the settings and the results); a run stopped by an exception
+/// (the task's, the callback's, Ctrl-C) keeps its log as a partial one
+/// (beside an existing file, as `NAME.partial.mcap`).
 #[pyfunction]
-#[pyo3(signature = (task, method="enac", *, sigma, policy=None, x0=None, budget=1000, seed=0, batch=None, popsize=None, pegasus=false, shared_noise=false, callback=None, **options))]
+#[pyo3(signature = (task, method="enac", *, sigma, policy=None, x0=None, budget=1000, seed=0, batch=None, popsize=None, pegasus=false, shared_noise=false, callback=None, log=None, **options))]
 #[allow(clippy::too_many_arguments)]
 pub fn learn(
     py: Python<'_>,
@@ -438,6 +447,7 @@ pub fn learn(
     pegasus: bool,
     shared_noise: bool,
     callback: Option<Py<PyAny>>,
+    log: Option<PathBuf>,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<LearnResult> {
     if !task.bind(py).is_callable() {
@@ -553,10 +563,57 @@ pub fn learn(
             }
         })
     };
-    let result = without_gil(py, || {
-        run_loop(&task, &mut method, &config, &mut [&mut watch])
+    let settings = serde_json::json!({
+        "command": "motorskill.learn (Python)",
+        "settings": {
+            "method": method.name(), "sigma": sigma, "budget": budget, "seed": seed,
+            "batch": batch.or(popsize), "pegasus": pegasus, "shared_noise": shared_noise,
+            "num_params": task.theta0.len(), "num_steps": steps,
+        },
+    });
+    let mut run_log = match &log {
+        Some(path) => Some(
+            RunLog::create(path, &settings, env!("CARGO_PKG_VERSION"))
+                .map_err(|e| PyValueError::new_err(e.to_string()))?,
+        ),
+        None => None,
+    };
+    let (result, log_error) = without_gil(py, || {
+        let mut log_obs = run_log.as_mut().map(|l| LogObserver::new(l, ""));
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut watch];
+        if let Some(o) = log_obs.as_mut() {
+            observers.push(o);
+        }
+        let r = run_loop(&task, &mut method, &config, &mut observers);
+        (r, log_obs.and_then(|o| o.error))
     })?;
-    if let Some(e) = interrupted {
+    let failure: Option<PyErr> = match (interrupted, log_error, &result) {
+        (Some(e), _, _) => Some(e),
+        (None, Some(e), _) => Some(PyRuntimeError::new_err(format!(
+            "writing the MCAP log failed: {e}"
+        ))),
+        _ => None,
+    };
+    let written = match run_log {
+        None => None,
+        Some(mut l) => {
+            let summary = match (&failure, &result) {
+                (None, Ok(r)) => serde_json::json!({
+                    "final_return": r.final_return, "rollouts": r.rollouts,
+                    "iterations": r.iterations, "stopped": r.stopped, "theta": r.theta,
+                }),
+                (Some(e), _) => serde_json::json!({ "error": e.to_string() }),
+                (None, Err(e)) => serde_json::json!({ "error": e.to_string() }),
+            };
+            l.set_results(&summary);
+            let partial = failure.is_some() || result.is_err();
+            Some(
+                l.finish_as(partial)
+                    .map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
+            )
+        }
+    };
+    if let Some(e) = failure {
         return Err(e);
     }
     let r = result.map_err(loop_error)?;
@@ -572,5 +629,6 @@ pub fn learn(
         stopped: r.stopped,
         history_rollouts: to_array(py, rollouts_h, &[nh])?.into_any().unbind(),
         history_returns: to_array(py, returns_h, &[nh])?.into_any().unbind(),
+        log: written,
     })
 }

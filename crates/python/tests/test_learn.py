@@ -100,3 +100,35 @@ def test_bad_returns_and_arguments_name_the_problem():
         ms.learn(lambda X: X[:, 0], "cmaes", sigma=1.0, x0=np.zeros(2), budget=3)
     with pytest.raises(TypeError, match="task must be callable"):
         ms.learn(42, "cmaes", sigma=1.0, x0=np.zeros(2))
+
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def test_mcap_log_of_a_run_and_of_a_raising_task(tmp_path):
+    path = tmp_path / "run.mcap"
+    res = ms.learn(lambda X: -np.sum(X**2, axis=1), "cmaes", sigma=1.0, x0=np.ones(3), budget=60,
+                   log=str(path))
+    assert res.log == path
+    data = path.read_bytes()
+    assert data.startswith(MCAP_MAGIC) and data.endswith(MCAP_MAGIC)
+    assert b"/iteration" in data and b"final_return" in data
+
+    calls = []
+
+    def task(X):
+        calls.append(1)
+        if len(calls) == 5:
+            raise Boom("simulator exploded")
+        return -np.sum(X**2, axis=1)
+
+    with pytest.raises(Boom):
+        ms.learn(task, "cmaes", sigma=1.0, x0=np.ones(3), budget=600, log=str(path))
+    # The finished log is kept; the failed run's goes beside it, finished, with the error.
+    partial = tmp_path / "run.partial.mcap"
+    assert path.read_bytes() == data
+    kept = partial.read_bytes()
+    assert kept.startswith(MCAP_MAGIC) and kept.endswith(MCAP_MAGIC)
+    assert b"simulator exploded" in kept and b"/iteration" in kept
+    with pytest.raises(ValueError, match="cannot|directory|No such"):
+        ms.learn(task, "cmaes", sigma=1.0, x0=np.ones(3), log=str(tmp_path / "missing" / "x.mcap"))

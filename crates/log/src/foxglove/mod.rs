@@ -53,6 +53,7 @@ pub mod geometry;
 pub mod joints;
 pub mod scene;
 pub mod schemas;
+#[cfg(feature = "tball")]
 pub mod swing;
 
 #[cfg(test)]
@@ -70,4 +71,5 @@ pub use scene::{
     ArrowPrimitive, CubePrimitive, CylinderPrimitive, DeletionType, KeyValuePair, LinePrimitive,
     LineType, SceneEntity, SceneEntityDeletion, SceneUpdate, SpherePrimitive, TextPrimitive,
 };
+#[cfg(feature = "tball")]
 pub use swing::{SwingScene, write_swing_scene};

@@ -1,5 +1,6 @@
 """Type stubs of motorskill (the Rust extension motorskill._motorskill)."""
 
+import os
 from typing import Callable, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -227,6 +228,8 @@ class LearnResult:
     """Rollouts used at every update (the start first)."""
     history_returns: Array
     """Noise-free return at every update (the start first)."""
+    log: Optional["os.PathLike[str]"]
+    """The MCAP log written (a pathlib.Path), or None."""
 
 Task = Callable[[Union[Rollouts, Array]], ArrayLike]
 
@@ -244,6 +247,7 @@ def learn(
     pegasus: bool = False,
     shared_noise: bool = False,
     callback: Optional[Callable[[int, int, float, Array], Optional[bool]]] = None,
+    log: Optional[Union[str, "os.PathLike[str]"]] = None,
     **options: Union[float, int, bool],
 ) -> LearnResult:
     """Learns with ``method`` on a Python ``task`` through the loop of
@@ -257,5 +261,11 @@ def learn(
     (sigma on the accelerations for reinforce, gpomdp, enac, enac-tv; sigma0
     for the parameter-space methods; delta for fd). The paper's gradient
     methods need ``alpha`` (fixed step, Eq. 11) or ``epsilon`` (KL bound,
-    Eq. 35). An exception raised by the task stops the run and propagates.
+    Eq. 35). ``callback(iteration, rollouts, noise_free_return, theta)``
+    runs after every update; returning True stops the run. ``log`` writes the
+    run's MCAP log with the command line's observer (one iteration record and
+    the rollout returns per update, settings, results; Foxglove opens it). An
+    exception raised by the task (or the callback, or Ctrl-C) stops the run and
+    propagates; the log is then kept as a partial one (beside an existing
+    file, as NAME.partial.mcap), with the error in its results.
     """
