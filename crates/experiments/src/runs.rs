@@ -14,62 +14,77 @@ use motorskill_estimators::learn::{
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{PolicyKind, TaskKind};
 
-use crate::settings::{LearnSettings, MethodParser, parse_policy, parse_task};
+use crate::settings::LearnSettings;
+#[cfg(feature = "clap")]
+use crate::settings::{MethodParser, parse_policy, parse_task};
 use motorskill_log::IterationRecord;
 use motorskill_sim::results::DIVERGED_GAP;
 
 /// What to compare and how: the options of `motorskill compare`, declared
-/// once for the command line (clap) and the log's configuration record
+/// once for the command line (clap, with the feature `clap`) and the log's configuration record
 /// (serde).
-#[derive(Debug, Clone, PartialEq, clap::Args, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct CompareOptions {
     /// Output directory (created if missing).
-    #[arg(long)]
+    #[cfg_attr(feature = "clap", arg(long))]
     pub out: PathBuf,
     /// Evaluation seeds per configuration (seeds 0..S).
-    #[arg(long, default_value_t = 10, allow_negative_numbers = true)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, default_value_t = 10, allow_negative_numbers = true)
+    )]
     pub seeds: usize,
     /// Rollout budget of every run.
-    #[arg(long, default_value_t = 10_000, allow_negative_numbers = true)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, default_value_t = 10_000, allow_negative_numbers = true)
+    )]
     pub rollouts: usize,
     /// Rollouts per update M (default: as `learn`).
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     pub batch: Option<usize>,
     /// Exploration σ on the accelerations [default: the tuning searches 1,
     /// 0.3 and 0.1 per estimator; with --tune-seeds 0, the tuned table].
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     pub sigma: Option<f64>,
     /// Exploration correlation ρ ∈ [0, 1) (default 0, white noise).
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     pub rho: Option<f64>,
     /// Perturbation size δ of fd (default: as `learn`).
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     pub fd_delta: Option<f64>,
     /// Reuse the same random numbers every update (PEGASUS, Section 5.1).
-    #[arg(long)]
+    #[cfg_attr(feature = "clap", arg(long))]
     pub pegasus: bool,
     /// Worker threads (0 = all cores). Does not change results.
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, default_value_t = 0, allow_negative_numbers = true)
+    )]
     pub threads: usize,
     /// Representations to compare (comma-separated).
-    #[arg(long, value_delimiter = ',', value_parser = parse_policy, default_values = ["dmp", "spline"])]
+    #[cfg_attr(feature = "clap", arg(long, value_delimiter = ',', value_parser = parse_policy, default_values = ["dmp", "spline"]))]
     pub policies: Vec<PolicyKind>,
     /// Tasks to compare (comma-separated).
-    #[arg(long, value_delimiter = ',', value_parser = parse_task, default_values = ["reach", "via"])]
+    #[cfg_attr(feature = "clap", arg(long, value_delimiter = ',', value_parser = parse_task, default_values = ["reach", "via"]))]
     pub tasks: Vec<TaskKind>,
     /// Methods to compare (comma-separated): by default every method of the
     /// catalog, the paper's five (Fig. 4) and the parameter-space methods
     /// (their own figure).
-    #[arg(long, alias = "estimators", value_delimiter = ',', value_parser = MethodParser,
-          default_values_t = MethodKind::ALL.to_vec())]
+    #[cfg_attr(feature = "clap", arg(long, alias = "estimators", value_delimiter = ',', value_parser = MethodParser,
+          default_values_t = MethodKind::ALL.to_vec()))]
     pub methods: Vec<MethodKind>,
     /// Tuning seeds of the step-size grid search (seeds 1000..1000+N); 0
     /// skips the search and uses the built-in tuned table of `learn`.
-    #[arg(long, default_value_t = 10, allow_negative_numbers = true)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, default_value_t = 10, allow_negative_numbers = true)
+    )]
     pub tune_seeds: usize,
     /// Rollout budget of the tuning runs [default: 1000, the budget of `learn`,
     /// whose defaults this search sets]. The score is the final gap at it.
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     pub tune_rollouts: Option<usize>,
 }
 

@@ -6,23 +6,25 @@
 //! < `--config FILE` (TOML, unknown keys rejected) < explicit flags.
 
 use anyhow::{Context, Result, bail};
+#[cfg(feature = "clap")]
 use clap::builder::{PossibleValue, TypedValueParser};
 use motorskill_estimators::EstimatorKind;
 pub use motorskill_estimators::learn::StepKind;
 use motorskill_estimators::learn::{
-    CATALOG, LearnConfig, Method, MethodKind, MethodOptions, MethodParams, Opt, Reuse, SnrStep,
-    Tune,
+    LearnConfig, Method, MethodKind, MethodOptions, MethodParams, Opt, Reuse, SnrStep, Tune,
 };
 use motorskill_sim::benchmark::{PolicyKind, TaskKind};
 use motorskill_sim::tuned::default_fd_delta;
 use serde::{Deserialize, Serialize};
 
+#[cfg(feature = "clap")]
 /// clap parser of a method name whose possible values (in `--help`) are the
 /// catalog's names with their help text
 /// ([`motorskill_estimators::learn::CATALOG`]).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct MethodParser;
 
+#[cfg(feature = "clap")]
 impl TypedValueParser for MethodParser {
     type Value = MethodKind;
 
@@ -37,19 +39,21 @@ impl TypedValueParser for MethodParser {
 
     fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
         Some(Box::new(
-            CATALOG
+            motorskill_estimators::learn::CATALOG
                 .iter()
                 .map(|i| PossibleValue::new(i.name).help(i.help)),
         ))
     }
 }
 
+#[cfg(feature = "clap")]
 /// clap parser of a method name kept as the name (`learn`'s setting, which
 /// a TOML file may set too).
 pub fn method_name_parser() -> impl TypedValueParser<Value = String> {
     MethodParser.map(|k| k.name().to_string())
 }
 
+#[cfg(feature = "clap")]
 /// clap parser of a step rule's kind.
 pub fn step_parser() -> impl TypedValueParser<Value = StepKind> {
     clap::builder::PossibleValuesParser::new(StepKind::ALL.map(StepKind::name))
@@ -61,89 +65,96 @@ pub fn step_parser() -> impl TypedValueParser<Value = StepKind> {
 /// keys of its TOML file (serde, unknown keys rejected). Unset fields take
 /// the tuned defaults in [`LearnSettings::resolve`], which returns the same
 /// type with every field set.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, clap::Args)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct LearnSettings {
     /// Movement representation: dmp or spline [default: dmp].
-    #[arg(long, value_parser = parse_policy)]
+    #[cfg_attr(feature = "clap", arg(long, value_parser = parse_policy))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub policy: Option<PolicyKind>,
     /// Task: reach (Eq. 51) or via (Eq. 52) [default: reach].
-    #[arg(long, value_parser = parse_task)]
+    #[cfg_attr(feature = "clap", arg(long, value_parser = parse_task))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub task: Option<TaskKind>,
     /// Learning method, one of the catalog's (listed with `--help`)
     /// [default: enac].
-    #[arg(long, alias = "estimator", value_name = "METHOD", value_parser = method_name_parser())]
+    #[cfg_attr(feature = "clap", arg(long, alias = "estimator", value_name = "METHOD", value_parser = method_name_parser()))]
     #[serde(default, alias = "estimator", skip_serializing_if = "Option::is_none")]
     pub method: Option<String>,
     /// Rollouts per update M of the paper's methods; the population or
     /// samples per update of the parameter-space methods [default: 15 for
     /// the paper's methods, the others their own, as tuned by compare].
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub batch: Option<usize>,
     /// Rollout budget: total learning rollouts [default: 1000].
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rollouts: Option<usize>,
     /// Exploration standard deviation: σ on the accelerations for the
     /// action-space methods; for the parameter-space methods the initial σ0
     /// of the perturbations θ̃ ~ N(θ, σ0² I) [default: tuned by compare].
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma: Option<f64>,
     /// Exploration correlation ρ ∈ [0, 1) between steps [default: 0, white].
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rho: Option<f64>,
     /// Update rule: fixed (Δθ = α g; for enac/enac-tv θ ← θ + αw) or kl
     /// (½ΔθᵀFΔθ = ε, Eq. 35; natural estimators only) [default: tuned by
     /// compare].
-    #[arg(long, value_parser = step_parser())]
+    #[cfg_attr(feature = "clap", arg(long, value_parser = step_parser()))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub step: Option<StepKind>,
     /// Learning rate α (fixed) or KL bound ε (kl) [default: tuned by compare].
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub step_size: Option<f64>,
     /// Seed of every random stream [default: 0].
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
     /// Reuse the same random numbers every update (PEGASUS, Section 5.1).
-    #[arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL")]
+    #[cfg_attr(feature = "clap", arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL"))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pegasus: Option<bool>,
     /// fd perturbation size δ [default: 1 for dmp, 0.01 for spline].
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fd_delta: Option<f64>,
     /// Tikhonov λ for the Fisher solve [default: 0, the literal tables].
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ridge: Option<f64>,
     /// enac-tv only: N piecewise-constant time-variant baselines instead of
     /// one per step (Section 4.3.2) [default: one per step, the literal
     /// Table 6].
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "N", allow_negative_numbers = true)
+    )]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tv_segments: Option<usize>,
     /// enac only: fit the natural gradient on the rollouts of the last N
     /// batches (N ≥ 2; one baseline per batch, Eq. 45), weighting earlier
     /// batches' rollouts by their likelihood ratio under the current policy
     /// when --importance is set [default: off, Table 5's single batch].
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "N", allow_negative_numbers = true)
+    )]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reuse: Option<usize>,
     /// enac only, with --reuse: importance weights for the reused rollouts.
-    #[arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL")]
+    #[cfg_attr(feature = "clap", arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL"))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub importance: Option<bool>,
     /// enac and enac-tv only: shrink each step by the estimate's
     /// signal-to-noise ratio z (Δθ ← z/(1+z)·Δθ, z the regression's F
     /// statistic) [default: off].
-    #[arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL")]
+    #[cfg_attr(feature = "clap", arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL"))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub snr_step: Option<bool>,
     /// enac only: solve the regression with its Fisher matrix shrunk towards
@@ -151,11 +162,14 @@ pub struct LearnSettings {
     /// w = ((1 − λ)F̃ + λΦ)⁻¹g̃, λ ∈ (0, 1]; 0.3 reaches gap 1e-3 on dmp
     /// reach in a median 1 455 rollouts (BENCHMARKS.md §1.2)
     /// [default: off, Table 5's F̃].
-    #[arg(long, value_name = "LAMBDA", allow_negative_numbers = true)]
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, value_name = "LAMBDA", allow_negative_numbers = true)
+    )]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fisher_shrinkage: Option<f64>,
     /// Worker threads, 0 = all cores (results do not depend on it) [default: 0].
-    #[arg(long, allow_negative_numbers = true)]
+    #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub threads: Option<usize>,
 }

@@ -1,7 +1,7 @@
 //! `motorskill plot FILE.mcap [--out DIR]`: the figures of an existing log.
 //!
 //! * A `compare` log (runs `{policy}/{task}/{estimator}/seed{n}`, see
-//!   [`crate::experiment::compare`]) gives Fig. 4 (`fig4_learning_curves`: median
+//!   `motorskill_experiments::compare`) gives Fig. 4 (`fig4_learning_curves`: median
 //!   normalised gap against rollouts, log-log, inter-quartile band, one panel
 //!   per (representation, task), the paper's five methods), beside it
 //!   `fig4b_parameter_space` (the same for cmaes, pibb, power and pgpe, with

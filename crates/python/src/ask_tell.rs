@@ -298,11 +298,11 @@ impl AskTell {
 mod tests {
     use std::sync::Mutex;
 
+    use motorskill_estimators::learn::MethodParams;
     use motorskill_estimators::learn::{LearnConfig, Sample, Task, TaskError, learn};
     use motorskill_primitives::exploration::Exploration;
     use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
     use motorskill_sim::benchmark_task::BenchmarkTask;
-    use motorskill_sim::tuned::parameter_space_method;
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
@@ -357,6 +357,7 @@ mod tests {
             ("power", 0.1),
             ("pgpe", 30.0),
             ("more", 10.0),
+            ("reps", 30.0),
         ] {
             let task = Recording {
                 inner: BenchmarkTask::new(
@@ -365,8 +366,12 @@ mod tests {
                 .unwrap(),
                 seen: Mutex::new(Vec::new()),
             };
+            // As `motorskill learn --method NAME --sigma S --batch 12` builds it.
             let kind = name.parse().unwrap();
-            let mut method = parameter_space_method(kind, sigma, Some(12), None).unwrap();
+            let mut method = MethodParams::new(kind, sigma)
+                .with_batch(12)
+                .build()
+                .unwrap();
             let config = LearnConfig::default().budget(120).seed(11);
             // One thread: the loop's evaluations are recorded in rollout order.
             let pool = rayon::ThreadPoolBuilder::new()
@@ -374,7 +379,7 @@ mod tests {
                 .build()
                 .unwrap();
             let result = pool
-                .install(|| learn(&task, &mut method, &config, &mut []))
+                .install(|| learn(&task, method.as_mut(), &config, &mut []))
                 .unwrap();
             let seen = task.seen.into_inner().unwrap();
             assert_eq!(seen.len() as u64, result.rollouts, "{name}");

@@ -2,7 +2,7 @@
 //! maturin from `crates/python`; `pip install ./crates/python`).
 //!
 //! * [`py_optimizer::Optimizer`]: ask/tell for the methods that explore in parameter space
-//!   (cmaes, pibb, power, pgpe, more), drawing what `motorskill learn`
+//!   (cmaes, pibb, power, pgpe, more, reps), drawing what `motorskill learn`
 //!   draws for the same seed ([`ask_tell`]).
 //! * [`py_policy::Dmp`] and [`py_policy::Spline`]: multi-DOF DMPs with a shared phase
 //!   (Appendix, Eqs. A.1–A.7) and PD-tracked splines (Eq. 8), one-shot

@@ -1,19 +1,17 @@
 //! Learning methods by name with their options, as Python passes them
-//! (`ms.Optimizer("cmaes", x0, sigma0=0.5, active=False)`,
+//! (`ms.Optimizer("pgpe", x0, sigma0=0.5, alpha=0.2)`,
 //! `ms.learn(task, method="enac", sigma=0.3, epsilon=0.1)`).
 //!
-//! Everything that builds a method from a name lives in [`build_method`], so
-//! that it can be switched to the estimators crate's method catalog in one
-//! place.
+//! What a method takes is the estimators crate's method catalog
+//! ([`CATALOG`]): [`build_method`] maps the
+//! keyword arguments onto one [`MethodParams`] and lets the catalog check and
+//! build it, so Python, `motorskill learn`, `compare` and `tball` take the
+//! same options with the same rules.
 
-use motorskill_estimators::learn::cmaes::Cmaes;
-use motorskill_estimators::learn::more::More;
-use motorskill_estimators::learn::pgpe::Pgpe;
-use motorskill_estimators::learn::pibb::Pibb;
-use motorskill_estimators::learn::power::Power;
-use motorskill_estimators::learn::{FdMethod, Method, MethodKind, PolicyGradient};
-use motorskill_estimators::{Enac, EnacTv, EstimatorKind, Gpomdp, Reinforce, StepRule};
-use motorskill_primitives::exploration::Exploration;
+use motorskill_estimators::StepRule;
+use motorskill_estimators::learn::{
+    CATALOG, Method, MethodKind, MethodOptions, MethodParams, Opt, Space, StepKind,
+};
 
 /// The value of one method option.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,22 +99,61 @@ pub fn parse_kind(name: &str) -> Result<MethodKind, MethodError> {
         .map_err(|e| MethodError(e.to_string()))
 }
 
+/// The methods `Optimizer` drives by ask/tell: those whose rollouts are
+/// noise-free evaluations of sampled parameter vectors (the catalog's
+/// parameter-space methods after the paper's, i.e. not fd's ±δ design).
+#[must_use]
+pub fn ask_tell_kinds() -> Vec<MethodKind> {
+    CATALOG
+        .iter()
+        .filter(|i| i.space == Space::Parameters && !i.paper)
+        .map(|i| i.kind)
+        .collect()
+}
+
+/// The Python names of the options `kind` takes, in the catalog's order:
+/// `alpha` (a fixed step, Eq. 11) and `epsilon` (a KL-bounded step, Eq. 35)
+/// where its step rules allow them, then those of its catalog options that
+/// are plain values (`rho`, `delta`, `ridge`, `tv_segments`).
+#[must_use]
+pub fn option_names(kind: MethodKind) -> Vec<&'static str> {
+    let info = kind.info();
+    let mut names = Vec::new();
+    if info.steps.contains(&StepKind::Fixed) {
+        names.push("alpha");
+    }
+    if info.steps.contains(&StepKind::Kl) {
+        names.push("epsilon");
+    }
+    for opt in info.options {
+        if let Some(name) = python_name(*opt) {
+            names.push(name);
+        }
+    }
+    names
+}
+
+/// The keyword of a catalog option in Python (`None`: not offered there,
+/// e.g. eNAC's reuse of batches, whose value is a structure).
+fn python_name(opt: Opt) -> Option<&'static str> {
+    match opt {
+        Opt::ActionNoise => Some("rho"),
+        Opt::FdDelta => Some("delta"),
+        Opt::Ridge => Some("ridge"),
+        Opt::TvSegments => Some("tv_segments"),
+        _ => None,
+    }
+}
+
 /// Builds method `name` with exploration `sigma` (σ0 of the parameter
 /// perturbations for the parameter-space methods, σ on the accelerations
 /// for the paper's REINFORCE, G(PO)MDP, eNAC and eNAC-tv, the perturbation
 /// size δ for `fd` unless `delta` is given), `batch` rollouts (or
-/// population) per update (`None`: the method's default) and the method's
-/// own `options`:
-///
-/// | method | options |
-/// | --- | --- |
-/// | cmaes | `active` |
-/// | pibb | `eliteness`, `covariance_rate`, `floor` |
-/// | power | `best`, `beta`, `damping`, `full_covariance` |
-/// | pgpe | `alpha`, `sigma_rate`, `natural` |
-/// | more | `pool`, `epsilon`, `gamma`, `ridge` |
-/// | reinforce, gpomdp, enac, enac-tv | `alpha` (fixed step, Eq. 11) or `epsilon` (KL bound, Eq. 35) |
-/// | fd | `alpha`, `delta` |
+/// population) per update (`None`: the method's default) and the options
+/// the catalog lists for it ([`option_names`]): `alpha` or `epsilon` for
+/// the step rule, `rho`, `delta`, `ridge`, `tv_segments`. The catalog
+/// checks the whole set ([`MethodParams::check`]) as it does for the
+/// command line.
 pub fn build_method(
     name: &str,
     sigma: f64,
@@ -129,151 +166,57 @@ pub fn build_method(
             "invalid option sigma: {sigma} (must be finite and > 0)"
         )));
     }
+    let known = option_names(kind);
     let o = &mut options;
-    let (method, known): (Box<dyn Method>, &[&str]) = match kind {
-        MethodKind::Cmaes => {
-            let mut m = Cmaes::new(sigma);
-            if let Some(n) = batch {
-                m = m.population(n);
-            }
-            if let Some(a) = o.switch("active")? {
-                m = m.active(a);
-            }
-            (Box::new(m), &["active"])
-        }
-        MethodKind::Pibb => {
-            let mut m = Pibb::new(sigma);
-            if let Some(n) = batch {
-                m = m.population(n);
-            }
-            if let Some(h) = o.number("eliteness")? {
-                m = m.eliteness(h);
-            }
-            if let Some(c) = o.number("covariance_rate")? {
-                m = m.covariance_rate(c);
-            }
-            if let Some(f) = o.number("floor")? {
-                m = m.floor(f);
-            }
-            (Box::new(m), &["eliteness", "covariance_rate", "floor"])
-        }
-        MethodKind::Power => {
-            let mut m = Power::new(sigma);
-            if let Some(n) = batch {
-                m = m.rollouts(n);
-            }
-            if let Some(n) = o.count("best")? {
-                m = m.best(n);
-            }
-            if let Some(b) = o.number("beta")? {
-                m = m.beta(b);
-            }
-            if let Some(d) = o.number("damping")? {
-                m = m.damping(d);
-            }
-            if let Some(f) = o.switch("full_covariance")? {
-                m = m.full_covariance(f);
-            }
-            (Box::new(m), &["best", "beta", "damping", "full_covariance"])
-        }
-        MethodKind::Pgpe => {
-            let mut m = Pgpe::new(sigma);
-            if let Some(n) = batch {
-                m = m.rollouts(n);
-            }
-            if let Some(a) = o.number("alpha")? {
-                m = m.step(a);
-            }
-            if let Some(a) = o.number("sigma_rate")? {
-                m = m.sigma_rate(a);
-            }
-            if let Some(n) = o.switch("natural")? {
-                m = m.natural(n);
-            }
-            (Box::new(m), &["alpha", "sigma_rate", "natural"])
-        }
-        MethodKind::More => {
-            let mut m = More::new(sigma);
-            if let Some(n) = batch {
-                m = m.population(n);
-            }
-            if let Some(n) = o.count("pool")? {
-                m = m.pool(n);
-            }
-            if let Some(e) = o.number("epsilon")? {
-                m = m.epsilon(e);
-            }
-            if let Some(g) = o.number("gamma")? {
-                m = m.gamma(g);
-            }
-            if let Some(r) = o.number("ridge")? {
-                m = m.ridge(r);
-            }
-            (Box::new(m), &["pool", "epsilon", "gamma", "ridge"])
-        }
-        MethodKind::Paper(EstimatorKind::Fd) => {
-            let alpha = o.number("alpha")?.ok_or_else(|| {
-                MethodError("fd needs a step size: alpha=... (Table 2, Eq. 11)".into())
-            })?;
-            let mut m = FdMethod::new()
-                .delta(o.number("delta")?.unwrap_or(sigma))
-                .alpha(alpha);
-            if let Some(n) = batch {
-                m = m.rollouts(n);
-            }
-            (Box::new(m), &["alpha", "delta"])
-        }
-        MethodKind::Paper(e) => {
-            let step = match (o.number("alpha")?, o.number("epsilon")?) {
-                (Some(alpha), None) => StepRule::Fixed { alpha },
-                (None, Some(epsilon)) => StepRule::NaturalKl { epsilon },
-                (Some(_), Some(_)) => {
-                    return Err(MethodError(format!(
-                        "invalid option alpha: {name} takes either alpha (fixed step) or epsilon (KL bound), not both"
-                    )));
-                }
-                (None, None) => {
-                    return Err(MethodError(format!(
-                        "{name} needs a step size: alpha=... (fixed, Eq. 11) or epsilon=... (KL bound, Eq. 35)"
-                    )));
-                }
-            };
-            let ex = Exploration::white(sigma).map_err(|e| MethodError(e.to_string()))?;
-            let known: &[&str] = &["alpha", "epsilon"];
-            let m: Box<dyn Method> = match e {
-                EstimatorKind::Reinforce => Box::new(with_batch(
-                    PolicyGradient::new(Reinforce::new(), ex).step(step),
-                    batch,
-                )),
-                EstimatorKind::Gpomdp => Box::new(with_batch(
-                    PolicyGradient::new(Gpomdp::new(), ex).step(step),
-                    batch,
-                )),
-                EstimatorKind::Enac => Box::new(with_batch(
-                    PolicyGradient::new(Enac::new(), ex).step(step),
-                    batch,
-                )),
-                EstimatorKind::EnacTv => Box::new(with_batch(
-                    PolicyGradient::new(EnacTv::new(), ex).step(step),
-                    batch,
-                )),
-                EstimatorKind::Fd => unreachable!("fd is matched above"),
-            };
-            (m, known)
-        }
-    };
-    options.finish(name, known)?;
-    Ok(method)
-}
-
-fn with_batch<E: motorskill_estimators::GradientEstimator>(
-    pg: PolicyGradient<E>,
-    batch: Option<usize>,
-) -> PolicyGradient<E> {
-    match batch {
-        Some(n) => pg.rollouts(n),
-        None => pg,
+    let mut params = MethodParams::new(kind, sigma);
+    if let Some(n) = batch {
+        params = params.with_batch(n);
     }
+    let alpha = if known.contains(&"alpha") {
+        o.number("alpha")?
+    } else {
+        None
+    };
+    let epsilon = if known.contains(&"epsilon") {
+        o.number("epsilon")?
+    } else {
+        None
+    };
+    match (alpha, epsilon) {
+        (Some(_), Some(_)) => {
+            return Err(MethodError(format!(
+                "invalid option alpha: {name} takes either alpha (fixed step) or epsilon (KL bound), not both"
+            )));
+        }
+        (Some(alpha), None) => params = params.with_step(StepRule::Fixed { alpha }),
+        (None, Some(epsilon)) => params = params.with_step(StepRule::NaturalKl { epsilon }),
+        (None, None) if kind.info().needs_step => {
+            return Err(MethodError(format!(
+                "{name} needs a step size: {}",
+                if known.contains(&"epsilon") {
+                    "alpha=... (fixed, Eq. 11) or epsilon=... (KL bound, Eq. 35)"
+                } else {
+                    "alpha=... (Eq. 11)"
+                }
+            )));
+        }
+        (None, None) => {}
+    }
+    let mut extra = MethodOptions::NONE;
+    for key in &known {
+        match *key {
+            "rho" => extra.rho = o.number("rho")?,
+            "delta" => extra.fd_delta = o.number("delta")?,
+            "ridge" => extra.ridge = o.number("ridge")?,
+            "tv_segments" => extra.tv_segments = o.count("tv_segments")?,
+            _ => {}
+        }
+    }
+    options.finish(name, &known)?;
+    params
+        .with_options(extra)
+        .build()
+        .map_err(|e| MethodError(e.to_string()))
 }
 
 #[cfg(test)]
@@ -282,7 +225,7 @@ mod tests {
 
     #[test]
     fn names_and_options() {
-        for name in ["cmaes", "pibb", "power", "pgpe", "more"] {
+        for name in ["cmaes", "pibb", "power", "pgpe", "more", "reps"] {
             let m = build_method(name, 0.5, Some(10), Options::default()).unwrap();
             assert_eq!(m.name(), name);
         }
@@ -294,7 +237,7 @@ mod tests {
         let e = build_method("cmaes", 0.5, None, o).err().unwrap();
         assert_eq!(
             e.0,
-            "invalid option tolx: cmaes has no such option (its options: active)"
+            "invalid option tolx: cmaes has no such option (its options: none)"
         );
         let e = build_method("enac", 0.5, None, Options::default())
             .err()

@@ -19,8 +19,8 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use motorskill_estimators::EstimatorError;
 use motorskill_estimators::learn::{
-    Batch, InvalidOption, IterationInfo, LearnConfig, LearnError, Method, Observer, Problem,
-    Request, Sample, Task, TaskError, Update, learn as run_loop,
+    Batch, InvalidOption, IterationInfo, LearnConfig, LearnError, LearnResult as LearnResultRs,
+    Method, Observer, Problem, Request, Sample, Task, TaskError, Update, learn as run_loop,
 };
 use motorskill_log::{LogObserver, RunLog};
 use motorskill_primitives::exploration::Exploration;
@@ -334,7 +334,7 @@ struct PreparedTask {
 
 fn failed(p: &mut Prepared, first: bool) -> TaskError {
     match (first, p.error.take()) {
-        (true, Some(e)) => Box::new(e),
+        (true, Some(e)) => TaskError::failed(e),
         _ => "the task failed on another rollout of the batch".into(),
     }
 }
@@ -397,7 +397,8 @@ impl Task for PreparedTask {
         let rewards = Python::attach(|py| {
             self.callable
                 .call(py, theta.to_vec(), 1, trajectories, false)
-        })?;
+        })
+        .map_err(TaskError::failed)?;
         Ok((rewards[0].iter().sum(), self.steps as u64, Vec::new()))
     }
 }
@@ -406,10 +407,16 @@ impl Task for PreparedTask {
 /// raised, the others with the CLI's one-line message.
 fn loop_error(e: LearnError) -> PyErr {
     match e {
-        LearnError::Task(t) => match t.downcast::<PyErr>() {
-            Ok(py_err) => *py_err,
-            Err(other) => PyRuntimeError::new_err(other.to_string()),
-        },
+        LearnError::Task(t) => {
+            let source = match t {
+                TaskError::Diverged { source } | TaskError::Failed { source } => source,
+                other => return PyRuntimeError::new_err(other.to_string()),
+            };
+            match source.downcast::<PyErr>() {
+                Ok(py_err) => *py_err,
+                Err(other) => PyRuntimeError::new_err(other.to_string()),
+            }
+        }
         LearnError::InvalidOption(o) => PyValueError::new_err(o.to_string()),
         other => PyRuntimeError::new_err(other.to_string()),
     }
@@ -468,33 +475,7 @@ pub fn learn(
         options_from(options)?,
     )
     .map_err(|e| PyValueError::new_err(e.0))?;
-    let theta0 = match (x0, &policy) {
-        (Some(x), _) => {
-            let a = real_array(x, "x0", &[1])?;
-            if let Some(p) = &policy
-                && a.values.len() != p.model.params()
-            {
-                return Err(PyValueError::new_err(format!(
-                    "x0 has shape {}, expected ({},) (the policy's parameters)",
-                    shape_str(&a.shape),
-                    p.model.params()
-                )));
-            }
-            crate::convert::finite("x0", &a.values)?;
-            a.values
-        }
-        (None, Some(p)) => p.theta.clone(),
-        (None, None) => {
-            return Err(PyValueError::new_err(
-                "x0 is needed without a policy (the initial parameter vector)",
-            ));
-        }
-    };
-    if theta0.is_empty() {
-        return Err(PyValueError::new_err(
-            "x0 is empty: at least 1 parameter is needed",
-        ));
-    }
+    let theta0 = initial_theta(x0, policy.as_deref())?;
     let (model, times) = match &policy {
         Some(p) => (Some(p.model.clone()), p.times()),
         None => (None, Vec::new()),
@@ -596,27 +577,70 @@ pub fn learn(
     };
     let written = match run_log {
         None => None,
-        Some(mut l) => {
-            let summary = match (&failure, &result) {
-                (None, Ok(r)) => serde_json::json!({
-                    "final_return": r.final_return, "rollouts": r.rollouts,
-                    "iterations": r.iterations, "stopped": r.stopped, "theta": r.theta,
-                }),
-                (Some(e), _) => serde_json::json!({ "error": e.to_string() }),
-                (None, Err(e)) => serde_json::json!({ "error": e.to_string() }),
-            };
-            l.set_results(&summary);
-            let partial = failure.is_some() || result.is_err();
-            Some(
-                l.finish_as(partial)
-                    .map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
-            )
-        }
+        Some(l) => Some(finish_log(l, failure.as_ref(), &result)?),
     };
     if let Some(e) = failure {
         return Err(e);
     }
-    let r = result.map_err(loop_error)?;
+    result_of(py, result.map_err(loop_error)?, written)
+}
+
+/// The initial parameter vector: `x0` (checked against the policy), else
+/// the policy's own parameters.
+fn initial_theta(x0: Option<&Bound<'_, PyAny>>, policy: Option<&Policy>) -> PyResult<Vec<f64>> {
+    let theta0 = match (x0, policy) {
+        (Some(x), _) => {
+            let a = real_array(x, "x0", &[1])?;
+            if let Some(p) = policy
+                && a.values.len() != p.model.params()
+            {
+                return Err(PyValueError::new_err(format!(
+                    "x0 has shape {}, expected ({},) (the policy's parameters)",
+                    shape_str(&a.shape),
+                    p.model.params()
+                )));
+            }
+            crate::convert::finite("x0", &a.values)?;
+            a.values
+        }
+        (None, Some(p)) => p.theta.clone(),
+        (None, None) => {
+            return Err(PyValueError::new_err(
+                "x0 is needed without a policy (the initial parameter vector)",
+            ));
+        }
+    };
+    if theta0.is_empty() {
+        return Err(PyValueError::new_err(
+            "x0 is empty: at least 1 parameter is needed",
+        ));
+    }
+    Ok(theta0)
+}
+
+/// Closes the run log with the run's results (or its error): a partial log
+/// when the run failed or was stopped.
+fn finish_log(
+    mut l: RunLog,
+    failure: Option<&PyErr>,
+    result: &Result<LearnResultRs, LearnError>,
+) -> PyResult<PathBuf> {
+    let summary = match (failure, result) {
+        (None, Ok(r)) => serde_json::json!({
+            "final_return": r.final_return, "rollouts": r.rollouts,
+            "iterations": r.iterations, "stopped": r.stopped, "theta": r.theta,
+        }),
+        (Some(e), _) => serde_json::json!({ "error": e.to_string() }),
+        (None, Err(e)) => serde_json::json!({ "error": e.to_string() }),
+    };
+    l.set_results(&summary);
+    let partial = failure.is_some() || result.is_err();
+    l.finish_as(partial)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// The Python result of a finished run, its history as arrays.
+fn result_of(py: Python<'_>, r: LearnResultRs, written: Option<PathBuf>) -> PyResult<LearnResult> {
     let rollouts_h: Vec<f64> = r.history.iter().map(|h| h.rollouts as f64).collect();
     let returns_h: Vec<f64> = r.history.iter().map(|h| h.noise_free_return).collect();
     let nh = rollouts_h.len();

@@ -3,7 +3,6 @@
 
 use std::sync::Mutex;
 
-use motorskill_estimators::learn::MethodKind;
 use numpy::PyArrayDyn;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -50,7 +49,7 @@ pub fn batch_of(popsize: Option<usize>, batch: Option<usize>) -> PyResult<Option
 }
 
 /// Ask/tell optimizer over one of motorskill's parameter-space methods
-/// (cmaes, pibb, power, pgpe, more), minimising costs.
+/// (cmaes, pibb, power, pgpe, more, reps), minimising costs.
 ///
 /// `Optimizer(name, x0, sigma0, *, seed=0, popsize=None, max_evaluations=None,
 /// ftarget=None, **options)`. With the same seed, the populations asked are
@@ -88,9 +87,17 @@ impl Optimizer {
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let kind = crate::methods::parse_kind(name).map_err(|e| PyValueError::new_err(e.0))?;
-        if !MethodKind::PARAMETER_SPACE.contains(&kind) {
+        let ask_tell = crate::methods::ask_tell_kinds();
+        if !ask_tell.contains(&kind) {
+            let names: Vec<_> = ask_tell.iter().map(|k| k.name()).collect();
+            let why = if kind.explores_actions() {
+                "explores on the actions, not in parameter space"
+            } else {
+                "does not sample a search distribution"
+            };
             return Err(PyValueError::new_err(format!(
-                "{name} explores on the actions, not in parameter space; Optimizer takes one of cmaes, pibb, power, pgpe, more (use motorskill.learn with a policy for {name})"
+                "{name} {why}; Optimizer takes one of {} (use motorskill.learn for {name})",
+                names.join(", ")
             )));
         }
         let x0 = real_array(x0, "x0", &[1])?;
@@ -239,10 +246,14 @@ impl Optimizer {
 /// Optimizer and learn, action-space methods for learn with a policy).
 #[pyfunction]
 pub fn methods() -> (Vec<&'static str>, Vec<&'static str>) {
-    let ps = MethodKind::PARAMETER_SPACE
+    let ps = crate::methods::ask_tell_kinds()
         .iter()
         .map(|k| k.name())
         .collect();
-    let paper = MethodKind::PAPER.iter().map(|k| k.name()).collect();
+    let paper = motorskill_estimators::learn::CATALOG
+        .iter()
+        .filter(|i| i.paper)
+        .map(|i| i.name)
+        .collect();
     (ps, paper)
 }

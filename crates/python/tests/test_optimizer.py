@@ -17,7 +17,7 @@ def run(opt, f):
     return opt
 
 
-@pytest.mark.parametrize("name", ["cmaes", "pibb", "power", "pgpe", "more"])
+@pytest.mark.parametrize("name", ["cmaes", "pibb", "power", "pgpe", "more", "reps"])
 def test_every_parameter_space_method_improves_a_sphere(name):
     x0 = np.full(5, 2.0)
     opt = run(ms.Optimizer(name, x0, 0.5, seed=1, popsize=10, max_evaluations=600), sphere)
@@ -92,6 +92,13 @@ def test_unknown_method_and_option_name_the_problem():
         ms.Optimizer("cmaes", np.zeros(2), -1.0)
     with pytest.raises(TypeError, match="invalid option active: expected a number or True/False"):
         ms.Optimizer("cmaes", np.zeros(2), 1.0, active="yes")
+    # The catalog's options and rules, as on the command line.
+    with pytest.raises(ValueError, match="fd does not sample a search distribution"):
+        ms.Optimizer("fd", np.zeros(2), 1.0)
+    with pytest.raises(ValueError, match="invalid option epsilon: pgpe has no such option"):
+        ms.Optimizer("pgpe", np.zeros(2), 1.0, epsilon=0.1)
+    assert ms.Optimizer("pgpe", np.zeros(2), 1.0, alpha=0.2).ask().shape[1] == 2
+    assert set(ms.methods()[0]) == {"cmaes", "pibb", "power", "pgpe", "more", "reps"}
 
 
 def test_bad_shapes_dtypes_and_nan_costs():

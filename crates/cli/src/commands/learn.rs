@@ -6,7 +6,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use motorskill_estimators::learn::{LearnResult, Observer, Problem, Task, learn};
+use motorskill_estimators::learn::{
+    LearnConfig, LearnResult, Method, Observer, Problem, Task, learn,
+};
 use motorskill_sim::BenchmarkTask;
 use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
 
@@ -103,29 +105,7 @@ pub fn run(args: &LearnArgs) -> Result<()> {
     let estimator = settings.estimator_kind()?;
     let bench = Benchmark::new(policy, task_kind)?;
     let task = BenchmarkTask::new(bench)?;
-    check_batch_memory(
-        "batch",
-        method_rollouts(&settings) as u64,
-        1,
-        task.num_steps(),
-        task.num_params(),
-    )?;
-    let mut method = settings.method(Some(task.num_steps()))?;
-    method.check(&Problem {
-        num_params: task.num_params(),
-        num_steps: task.num_steps(),
-        blocks: None,
-    })?;
-    if config.budget == 0 {
-        bail!("invalid option rollouts (budget): must be at least 1 rollout");
-    }
-    if config.budget < method_rollouts(&settings) {
-        bail!(
-            "invalid option rollouts (budget): {} rollouts do not cover one update of {}",
-            config.budget,
-            method_rollouts(&settings)
-        );
-    }
+    let mut method = checked_method(&settings, &task, &config)?;
     let log_to_stdout = args.log.as_deref() == Some(std::path::Path::new("-"));
     if log_to_stdout && args.json {
         bail!("--log - and --json would both write to stdout; give the log a file name");
@@ -178,22 +158,13 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         "elapsed_s": elapsed,
         "theta": result.theta,
     });
-    let mut written = None;
-    if let Some(mut l) = log {
-        let partial = signal.is_some() || diverged.is_some();
-        if result.theta.iter().all(|t| t.is_finite())
-            && let Ok(m) = task.benchmark().movement(&result.theta)
-        {
-            l.log_trajectory(&TrajectoryRecord {
-                t: m.t,
-                q: m.q,
-                qd: m.qd,
-                qdd: m.qdd,
-            })?;
+    let written = match log {
+        Some(l) => {
+            let partial = signal.is_some() || diverged.is_some();
+            Some(finish_log(l, &task, &result, &summary, partial)?)
         }
-        l.set_results(&summary);
-        written = Some(l.finish_as(partial)?);
-    }
+        None => None,
+    };
     let log_note = match &written {
         Some(p) => format!("; log written to {}", p.display()),
         None => String::new(),
@@ -210,6 +181,83 @@ pub fn run(args: &LearnArgs) -> Result<()> {
             motorskill_sim::results::DIVERGED_GAP
         );
     }
+    print_summary(args, &summary, &result, &label, elapsed, log_to_stdout)?;
+    if let Some(signal) = signal {
+        return Err(Interrupted {
+            signal,
+            message: format!("kept {} updates{log_note}", result.iterations),
+        }
+        .into());
+    }
+    Ok(())
+}
+
+/// The method of the settings, checked against the task: its options, the
+/// memory of one batch, and a budget that covers one update.
+fn checked_method(
+    settings: &LearnSettings,
+    task: &BenchmarkTask,
+    config: &LearnConfig,
+) -> Result<Box<dyn Method>> {
+    check_batch_memory(
+        "batch",
+        method_rollouts(settings) as u64,
+        1,
+        task.num_steps(),
+        task.num_params(),
+    )?;
+    let method = settings.method(Some(task.num_steps()))?;
+    method.check(&Problem {
+        num_params: task.num_params(),
+        num_steps: task.num_steps(),
+        blocks: None,
+    })?;
+    if config.budget == 0 {
+        bail!("invalid option rollouts (budget): must be at least 1 rollout");
+    }
+    if config.budget < method_rollouts(settings) {
+        bail!(
+            "invalid option rollouts (budget): {} rollouts do not cover one update of {}",
+            config.budget,
+            method_rollouts(settings)
+        );
+    }
+    Ok(method)
+}
+
+/// Closes the log: the final movement (when θ is finite), the summary as
+/// its results; partial after a signal or a divergence.
+fn finish_log(
+    mut l: RunLog,
+    task: &BenchmarkTask,
+    result: &LearnResult,
+    summary: &serde_json::Value,
+    partial: bool,
+) -> Result<PathBuf> {
+    if result.theta.iter().all(|t| t.is_finite())
+        && let Ok(m) = task.benchmark().movement(&result.theta)
+    {
+        l.log_trajectory(&TrajectoryRecord {
+            t: m.t,
+            q: m.q,
+            qd: m.qd,
+            qdd: m.qdd,
+        })?;
+    }
+    l.set_results(summary);
+    Ok(l.finish_as(partial)?)
+}
+
+/// The summary on standard output: JSON, or the result in words (on
+/// stderr when the MCAP stream owns stdout).
+fn print_summary(
+    args: &LearnArgs,
+    summary: &serde_json::Value,
+    result: &LearnResult,
+    label: &str,
+    elapsed: f64,
+    log_to_stdout: bool,
+) -> Result<()> {
     if args.json {
         outln(&summary.to_string())?;
     } else {
@@ -228,13 +276,6 @@ pub fn run(args: &LearnArgs) -> Result<()> {
         } else {
             outln(&text)?;
         }
-    }
-    if let Some(signal) = signal {
-        return Err(Interrupted {
-            signal,
-            message: format!("kept {} updates{log_note}", result.iterations),
-        }
-        .into());
     }
     Ok(())
 }

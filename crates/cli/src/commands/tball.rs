@@ -6,23 +6,24 @@
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
 pub use motorskill_estimators::learn::StepKind;
-use motorskill_estimators::learn::{LearnConfig, MethodKind, Problem, Task};
+use motorskill_estimators::learn::{LearnConfig, Method, MethodKind, MethodParams, Problem, Task};
 use motorskill_primitives::rollout::NoiseSharing;
 use motorskill_sim::tball::{ARM7_URDF, ArmDynamicsKind, TballConfig, TballSim};
-use motorskill_sim::tball_task::{JointScales, TballNoise, TballTask};
+use motorskill_sim::tball_task::{JointScales, SwingResult, TballNoise, TballTask};
 
 use motorskill_experiments::observers::interrupt_flag;
+use motorskill_experiments::settings::{MethodParser, step_parser};
 use motorskill_experiments::tball::{
-    SeedReport, run_seed, seed_curves, write_curves, write_swing_scenes,
+    QuartileCurve, SeedReport, SeedRun, run_seed, seed_curves, write_curves, write_swing_scenes,
 };
 use motorskill_experiments::tball_methods::{MethodFlags, build, dof_weight_scales, resolve};
-use motorskill_experiments::settings::{MethodParser, step_parser};
 use motorskill_io::install::{install_files, lock_folder};
 use motorskill_io::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_count, check_range,
@@ -220,8 +221,8 @@ pub fn run(args: &TballArgs) -> Result<()> {
 /// its own beside them as `NAME.partial.EXT`.
 fn install_curves(
     dir: &std::path::Path,
-    distance: &crate::experiment::tball::QuartileCurve,
-    ret: &crate::experiment::tball::QuartileCurve,
+    distance: &QuartileCurve,
+    ret: &QuartileCurve,
     seeds: usize,
     method: &str,
     partial: bool,
@@ -307,9 +308,9 @@ fn check_counts(args: &TballArgs) -> Result<()> {
     Ok(())
 }
 
-fn run_tball(args: &TballArgs) -> Result<()> {
-    check_counts(args)?;
-    let resolved = resolve(&MethodFlags {
+/// The method's settings resolved from the flags (through the catalog).
+fn resolve_method(args: &TballArgs) -> Result<MethodParams> {
+    Ok(resolve(&MethodFlags {
         method: args.method,
         batch: args.batch,
         sigma: args.sigma,
@@ -325,19 +326,14 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         },
         grow_below: args.grow_below,
         batch_max: args.batch_max,
-    })?;
-    // The folder locked for the whole run: a second run into it stops at once.
-    let _folder_lock = match &args.out {
-        Some(dir) => {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-            check_writable(&dir.join("tball_curve.csv"))?;
-            Some(lock_folder(dir, &[])?)
-        }
-        None => None,
-    };
+    })?)
+}
+
+/// The T-ball task of the flags: the simulation, and how the exploration
+/// noise is shared over and scaled between the joints.
+fn build_task(args: &TballArgs) -> Result<TballTask> {
     let sim = build_sim(args)?;
-    let task = TballTask::new(sim)?.with_noise(TballNoise {
+    Ok(TballTask::new(sim)?.with_noise(TballNoise {
         sharing: match args.noise.unwrap_or(NoiseArg::Shared) {
             NoiseArg::Shared => NoiseSharing::Shared,
             NoiseArg::Independent => NoiseSharing::Independent,
@@ -346,14 +342,18 @@ fn run_tball(args: &TballArgs) -> Result<()> {
             ScalesArg::Equal => JointScales::Equal,
             ScalesArg::Demo => JointScales::Demo,
         },
-    });
-    // eNAC with a block-diagonal Fisher matrix, one block per DOF, each fitted
-    // to its own return (Section 5.2); the per-DOF returns travel in the batch.
-    // The parameter-space methods explore the weights in per-DOF scaled
-    // coordinates (motorskill_experiments::tball_methods).
-    let blocks = task.blocks().unwrap_or_else(|| vec![task.num_params()]);
-    let scales = dof_weight_scales(&task);
-    let make_method = || build(&resolved, &blocks, &scales);
+    }))
+}
+
+/// Checks the method against the task before any output: the memory of
+/// its largest batch, its options, and a budget that covers one update.
+fn check_method(
+    args: &TballArgs,
+    resolved: &MethodParams,
+    task: &TballTask,
+    blocks: &[usize],
+    method: &dyn Method,
+) -> Result<()> {
     // One batch of the largest M at a time (its rollouts run in parallel).
     check_batch_memory(
         "batch",
@@ -365,11 +365,10 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         task.num_steps(),
         task.num_params(),
     )?;
-    let method = make_method()?;
     method.check(&Problem {
         num_params: task.num_params(),
         num_steps: task.num_steps(),
-        blocks: Some(&blocks),
+        blocks: Some(blocks),
     })?;
     if let Some(batch) = resolved.batch
         && args.rollouts < batch
@@ -379,8 +378,13 @@ fn run_tball(args: &TballArgs) -> Result<()> {
             args.rollouts,
         );
     }
-    let base = LearnConfig::default().budget(args.rollouts).seed(args.seed);
-    let settings = serde_json::json!({
+    Ok(())
+}
+
+/// The log's configuration record: the flags and what they resolved to.
+fn settings_json(args: &TballArgs, resolved: &MethodParams, task: &TballTask) -> serde_json::Value {
+    let config = task.sim().config();
+    serde_json::json!({
         "command": "tball",
         "args": args,
         "settings": {
@@ -389,30 +393,32 @@ fn run_tball(args: &TballArgs) -> Result<()> {
             "noise": args.noise.unwrap_or(NoiseArg::Shared), "joint_scales": args.joint_scales.unwrap_or(ScalesArg::Equal),
             "joint_sigma_scales": task.joint_scales(),
             "urdf": args.urdf.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "bundled robots/arm7.urdf".into()),
-            "physics_dt": task.sim().config().physics_dt,
-            "solver_iterations": task.sim().config().solver_iterations,
-            "arm_dynamics": task.sim().config().arm_dynamics,
-            "contact_window": task.sim().config().contact_window,
-            "policy_dt": task.sim().config().policy_dt,
+            "physics_dt": config.physics_dt,
+            "solver_iterations": config.solver_iterations,
+            "arm_dynamics": config.arm_dynamics,
+            "contact_window": config.contact_window,
+            "policy_dt": config.policy_dt,
         }
-    });
-    // Before the log, which records the pool's size.
-    init_threads(args.threads);
-    let mut log = match &args.log {
-        Some(path) => Some(RunLog::create(path, &settings, env!("CARGO_PKG_VERSION"))?),
-        None => None,
-    };
-    let start = Instant::now();
-    let imitation = task.swing(task.imitation_theta(), false)?;
-    let interrupt = interrupt_flag();
+    })
+}
+
+/// Learns from `--seed` on, one seed after another, until every seed ran
+/// or a signal stopped one (the last run then holds its partial updates).
+fn run_seeds(
+    args: &TballArgs,
+    task: &TballTask,
+    make_method: &dyn Fn() -> Result<Box<dyn Method>>,
+    mut log: Option<&mut RunLog>,
+    interrupt: &Arc<AtomicBool>,
+) -> Result<Vec<SeedRun>> {
+    let base = LearnConfig::default().budget(args.rollouts).seed(args.seed);
     let mut runs = Vec::new();
     for i in 0..args.seeds {
         let seed = args.seed + i as u64;
-        let config = base.seed(seed);
         let mut method = make_method()?;
         // Each seed's records after the previous seed's: the log stays in
         // time order.
-        if let Some(l) = log.as_mut() {
+        if let Some(l) = log.as_deref_mut() {
             l.continue_learning_clock();
         }
         let run_name = if args.seeds == 1 {
@@ -421,16 +427,16 @@ fn run_tball(args: &TballArgs) -> Result<()> {
             format!("seed{seed}")
         };
         let r = run_seed(
-            &task,
+            task,
             method.as_mut(),
-            &config,
+            &base.seed(seed),
             SeedReport {
                 // The per-update echo is progress: on a terminal only.
                 quiet: args.json || !std::io::stderr().is_terminal(),
                 run_name: &run_name,
             },
-            log.as_mut(),
-            &interrupt,
+            log.as_deref_mut(),
+            interrupt,
         )?;
         let stop = r.interrupted;
         runs.push(r);
@@ -438,19 +444,19 @@ fn run_tball(args: &TballArgs) -> Result<()> {
             break;
         }
     }
-    let elapsed = start.elapsed().as_secs_f64();
-    let (distance, ret) = seed_curves(&runs);
-    let interrupted = runs.iter().any(|r| r.interrupted);
-    if let Some(dir) = &args.out {
-        install_curves(
-            dir,
-            &distance,
-            &ret,
-            runs.len(),
-            resolved.method.name(),
-            interrupted,
-        )?;
-    }
+    Ok(runs)
+}
+
+/// The summary of the whole run: one seed's own, or every seed's with the
+/// median curve; then the imitation's swing, the time and whether a signal
+/// stopped the run as a whole (each seed has its own flag).
+fn summary_of(
+    runs: &[SeedRun],
+    distance: &QuartileCurve,
+    imitation: &SwingResult,
+    elapsed: f64,
+    interrupted: bool,
+) -> serde_json::Value {
     let mut summary = if runs.len() == 1 {
         runs[0].summary.clone()
     } else {
@@ -466,8 +472,91 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     summary["imitation_tracking_rms"] = serde_json::json!(imitation.episode.tracking_rms);
     summary["imitation_tracking_max"] = serde_json::json!(imitation.episode.tracking_max);
     summary["elapsed_s"] = serde_json::json!(elapsed);
-    // Whether the run as a whole was stopped early (each seed has its own flag).
     summary["interrupted"] = serde_json::json!(interrupted);
+    summary
+}
+
+/// The summary on standard output: JSON, or one line. Through `stdio`: a
+/// closed stdout ends quietly (141), a full one in one line.
+fn print_summary(
+    args: &TballArgs,
+    summary: &serde_json::Value,
+    imitation: &SwingResult,
+    method: MethodKind,
+    seeds_run: usize,
+    elapsed: f64,
+) -> Result<()> {
+    if args.json {
+        motorskill_io::stdio::outln(&summary.to_string())?;
+        return Ok(());
+    }
+    motorskill_io::stdio::outln(&format!(
+        "imitation: {:.2} m ({}); after {} rollouts of {}: {:.2} m{} ({elapsed:.1} s)",
+        imitation.episode.distance,
+        if imitation.episode.hit {
+            "hit"
+        } else {
+            "missed"
+        },
+        summary["rollouts"],
+        method,
+        summary["final_distance"].as_f64().unwrap_or(f64::NAN),
+        if seeds_run > 1 {
+            format!(" (median of {seeds_run} seeds)")
+        } else {
+            String::new()
+        },
+    ))?;
+    Ok(())
+}
+
+fn run_tball(args: &TballArgs) -> Result<()> {
+    check_counts(args)?;
+    let resolved = resolve_method(args)?;
+    // The folder locked for the whole run: a second run into it stops at once.
+    let _folder_lock = match &args.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+            check_writable(&dir.join("tball_curve.csv"))?;
+            Some(lock_folder(dir, &[])?)
+        }
+        None => None,
+    };
+    let task = build_task(args)?;
+    // eNAC with a block-diagonal Fisher matrix, one block per DOF, each fitted
+    // to its own return (Section 5.2); the per-DOF returns travel in the batch.
+    // The parameter-space methods explore the weights in per-DOF scaled
+    // coordinates (motorskill_experiments::tball_methods).
+    let blocks = task.blocks().unwrap_or_else(|| vec![task.num_params()]);
+    let scales = dof_weight_scales(&task);
+    let make_method = || build(&resolved, &blocks, &scales);
+    check_method(args, &resolved, &task, &blocks, make_method()?.as_ref())?;
+    let settings = settings_json(args, &resolved, &task);
+    // Before the log, which records the pool's size.
+    init_threads(args.threads);
+    let mut log = match &args.log {
+        Some(path) => Some(RunLog::create(path, &settings, env!("CARGO_PKG_VERSION"))?),
+        None => None,
+    };
+    let start = Instant::now();
+    let imitation = task.swing(task.imitation_theta(), false)?;
+    let interrupt = interrupt_flag();
+    let runs = run_seeds(args, &task, &make_method, log.as_mut(), &interrupt)?;
+    let elapsed = start.elapsed().as_secs_f64();
+    let (distance, ret) = seed_curves(&runs);
+    let interrupted = runs.iter().any(|r| r.interrupted);
+    if let Some(dir) = &args.out {
+        install_curves(
+            dir,
+            &distance,
+            &ret,
+            runs.len(),
+            resolved.method.name(),
+            interrupted,
+        )?;
+    }
+    let summary = summary_of(&runs, &distance, &imitation, elapsed, interrupted);
     let mut written = None;
     if let Some(mut l) = log {
         // The scenes after all learning records, so the log stays in time
@@ -482,28 +571,14 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         l.finish_in_place()?;
         written = l.written().map(std::path::Path::to_path_buf);
     }
-    // Through `stdio`: a closed stdout ends quietly (141), a full one in one line.
-    if args.json {
-        motorskill_io::stdio::outln(&summary.to_string())?;
-    } else {
-        motorskill_io::stdio::outln(&format!(
-            "imitation: {:.2} m ({}); after {} rollouts of {}: {:.2} m{} ({elapsed:.1} s)",
-            imitation.episode.distance,
-            if imitation.episode.hit {
-                "hit"
-            } else {
-                "missed"
-            },
-            summary["rollouts"],
-            resolved.method,
-            summary["final_distance"].as_f64().unwrap_or(f64::NAN),
-            if runs.len() > 1 {
-                format!(" (median of {} seeds)", runs.len())
-            } else {
-                String::new()
-            },
-        ))?;
-    }
+    print_summary(
+        args,
+        &summary,
+        &imitation,
+        resolved.method,
+        runs.len(),
+        elapsed,
+    )?;
     if interrupted
         && interrupt.load(Ordering::SeqCst)
         && let Some(signal) = motorskill_io::signals::received()

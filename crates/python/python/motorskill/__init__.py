@@ -2,7 +2,7 @@
 parameter-space search, from Python.
 
 * ``Optimizer``: ask/tell in pycma's convention over motorskill's
-  parameter-space methods (cmaes, pibb, power, pgpe, more), minimising costs;
+  parameter-space methods (cmaes, pibb, power, pgpe, more, reps), minimising costs;
   with a fixed seed it draws exactly what ``motorskill learn`` draws.
 * ``Dmp`` and ``Spline``: multi-DOF movement primitives (shared phase),
   one-shot imitation, noise-free and exploring rollouts with their scores.

@@ -16,18 +16,17 @@ def methods() -> Tuple[list[str], list[str]]:
 
 class Optimizer:
     """Ask/tell optimizer over one of motorskill's parameter-space methods
-    (cmaes, pibb, power, pgpe, more), minimising costs.
+    (cmaes, pibb, power, pgpe, more, reps), minimising costs.
 
     With the same seed, the populations asked are exactly the parameter
     vectors ``motorskill learn`` evaluates with that method: the method's
     random stream of update i is ChaCha8 seeded with ``seed`` on stream
     ``(i << 32) | 0xFFFFFFFF``.
 
-    Method options (keyword arguments): cmaes ``active``; pibb
-    ``eliteness``, ``covariance_rate``, ``floor``; power ``best``, ``beta``,
-    ``damping``, ``full_covariance``; pgpe ``alpha``, ``sigma_rate``,
-    ``natural``; more ``pool``, ``epsilon``, ``gamma``, ``ridge``.
-    An unknown option is a ValueError naming it.
+    Method options (keyword arguments) are those of the method catalog that
+    ``motorskill learn`` reads: pgpe takes ``alpha`` (its fixed learning
+    rate); the others take none beyond ``sigma0`` and ``popsize``. An unknown
+    option is a ValueError naming it.
     """
 
     def __init__(
