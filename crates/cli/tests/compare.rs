@@ -60,14 +60,15 @@ fn small_compare_writes_every_output() {
             "pibb",
             "power",
             "pgpe",
-            "more"
+            "more",
+            "reps"
         ]
     );
     for r in &rows {
         assert_eq!(r.len(), 14);
         assert_eq!((r[0], r[1], r[13]), ("dmp", "reach", "2"));
         let sigma: f64 = r[3].parse().unwrap();
-        let parameter_space = ["cmaes", "pibb", "power", "pgpe", "more"].contains(&r[2]);
+        let parameter_space = ["cmaes", "pibb", "power", "pgpe", "more", "reps"].contains(&r[2]);
         if r[2] == "fd" {
             assert_eq!(sigma, 1.0, "fd does not explore: σ is not searched");
         } else if parameter_space {
@@ -92,7 +93,7 @@ fn small_compare_writes_every_output() {
         }
         let batches: &[usize] = match r[2] {
             "pgpe" => &[8, 16],
-            "cmaes" | "pibb" | "power" | "more" => &[],
+            "cmaes" | "pibb" | "power" | "more" | "reps" => &[],
             _ => &[30, 60],
         };
         assert!(
