@@ -68,16 +68,6 @@ impl Options {
         }
     }
 
-    fn switch(&mut self, name: &str) -> Result<Option<bool>, MethodError> {
-        match self.take(name) {
-            None => Ok(None),
-            Some(OptionValue::Bool(b)) => Ok(Some(b)),
-            Some(v) => Err(MethodError(format!(
-                "invalid option {name}: expected True or False, found {v:?}"
-            ))),
-        }
-    }
-
     fn finish(self, method: &str, known: &[&str]) -> Result<(), MethodError> {
         match self.entries.first() {
             None => Ok(()),

@@ -310,7 +310,7 @@ fn check_counts(args: &TballArgs) -> Result<()> {
 
 /// The method's settings resolved from the flags (through the catalog).
 fn resolve_method(args: &TballArgs) -> Result<MethodParams> {
-    Ok(resolve(&MethodFlags {
+    resolve(&MethodFlags {
         method: args.method,
         batch: args.batch,
         sigma: args.sigma,
@@ -326,7 +326,7 @@ fn resolve_method(args: &TballArgs) -> Result<MethodParams> {
         },
         grow_below: args.grow_below,
         batch_max: args.batch_max,
-    })?)
+    })
 }
 
 /// The T-ball task of the flags: the simulation, and how the exploration
