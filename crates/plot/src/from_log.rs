@@ -112,26 +112,7 @@ fn compare_figures(
     dir: &Path,
 ) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
-    // Methods in the order of the log's configuration, else by name (logs
-    // written before the parameter-space methods name them `estimators`).
-    let listed = if contents.config["methods"].is_array() {
-        &contents.config["methods"]
-    } else {
-        &contents.config["estimators"]
-    };
-    let mut methods: Vec<String> = listed
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(|v| v.as_str().map(String::from))
-                .collect()
-        })
-        .unwrap_or_default();
-    for r in runs {
-        if !methods.iter().any(|e| e == r.estimator) {
-            methods.push(r.estimator.to_string());
-        }
-    }
+    let methods = methods_of(contents, runs);
     // The runs of each panel (policy, task) that has any.
     let by_panel: Vec<(&str, &str, Vec<&CompareRun<'_>>)> = PANELS
         .iter()
@@ -192,80 +173,117 @@ fn compare_figures(
     }
 
     for &(p, t, ref here) in &by_panel {
-        let mut curves = Vec::new();
-        let reference = |what: &str| {
-            contents
-                .run(&format!("{p}/{t}/{what}"))
-                .and_then(|r| r.trajectory.as_ref())
-        };
-        for (what, label) in [
-            ("initial", "initial θ0"),
-            ("analytic", "analytic optimum"),
-            ("optimum", "exact θ*"),
-        ] {
-            if let Some(tr) = reference(what) {
-                curves.push(movement_series(label, tr));
-            }
-        }
-        // Best learned: lowest final gap among the non-fd runs.
-        let best = here
-            .iter()
-            .filter(|r| r.estimator != "fd" && !r.diverged && r.run.trajectory.is_some())
-            .min_by(|a, b| a.final_gap().total_cmp(&b.final_gap()));
-        if let (Some(b), Some(tr)) = (best, best.and_then(|b| b.run.trajectory.as_ref())) {
-            curves.push(movement_series(
-                &format!(
-                    "best learned ({}, seed {}, gap {:.1e})",
-                    b.estimator,
-                    b.seed,
-                    b.final_gap()
-                ),
-                tr,
-            ));
-        }
-        // Finite differences: the median-seed run (lower median).
-        let mut fd: Vec<&CompareRun<'_>> = here
-            .iter()
-            .copied()
-            .filter(|r| r.estimator == "fd")
-            .collect();
-        fd.sort_by(|a, b| {
-            a.final_gap()
-                .total_cmp(&b.final_gap())
-                .then(a.seed.cmp(&b.seed))
-        });
-        if let Some(m) = fd.get((fd.len().max(1) - 1) / 2)
-            && let Some(tr) = m.run.trajectory.as_ref()
-        {
-            curves.push(movement_series(
-                &format!(
-                    "finite differences (median seed {}, gap {:.1e})",
-                    m.seed,
-                    m.final_gap()
-                ),
-                tr,
-            ));
-        }
-        let (fig, task_title) = if t == "via" {
-            ("fig3", "via point")
-        } else {
-            ("fig2", "reach")
-        };
-        let repr = if p == "dmp" {
-            "motor primitive"
-        } else {
-            "splines"
-        };
-        files.extend(movement_plot(
-            &dir.join(format!("{fig}_{t}_{p}")),
-            &format!(
-                "{}: {task_title} task, {repr}",
-                if fig == "fig3" { "Fig. 3" } else { "Fig. 2" }
-            ),
-            &curves,
-        )?);
+        files.extend(movement_figure(contents, dir, p, t, here)?);
     }
     Ok(files)
+}
+
+/// The methods of a compare log, in the order of its configuration, else
+/// by name (logs written before the parameter-space methods name them
+/// `estimators`).
+fn methods_of(contents: &LogContents, runs: &[CompareRun<'_>]) -> Vec<String> {
+    let listed = if contents.config["methods"].is_array() {
+        &contents.config["methods"]
+    } else {
+        &contents.config["estimators"]
+    };
+    let mut methods: Vec<String> = listed
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|v| v.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    for r in runs {
+        if !methods.iter().any(|e| e == r.estimator) {
+            methods.push(r.estimator.to_string());
+        }
+    }
+    methods
+}
+
+/// Fig. 2 or 3 of one panel (policy `p`, task `t`): the reference movements,
+/// the best learned run and the median-seed finite-difference run.
+fn movement_figure(
+    contents: &LogContents,
+    dir: &Path,
+    p: &str,
+    t: &str,
+    here: &[&CompareRun<'_>],
+) -> Result<Vec<PathBuf>> {
+    let mut curves = Vec::new();
+    let reference = |what: &str| {
+        contents
+            .run(&format!("{p}/{t}/{what}"))
+            .and_then(|r| r.trajectory.as_ref())
+    };
+    for (what, label) in [
+        ("initial", "initial θ0"),
+        ("analytic", "analytic optimum"),
+        ("optimum", "exact θ*"),
+    ] {
+        if let Some(tr) = reference(what) {
+            curves.push(movement_series(label, tr));
+        }
+    }
+    // Best learned: lowest final gap among the non-fd runs.
+    let best = here
+        .iter()
+        .filter(|r| r.estimator != "fd" && !r.diverged && r.run.trajectory.is_some())
+        .min_by(|a, b| a.final_gap().total_cmp(&b.final_gap()));
+    if let (Some(b), Some(tr)) = (best, best.and_then(|b| b.run.trajectory.as_ref())) {
+        curves.push(movement_series(
+            &format!(
+                "best learned ({}, seed {}, gap {:.1e})",
+                b.estimator,
+                b.seed,
+                b.final_gap()
+            ),
+            tr,
+        ));
+    }
+    // Finite differences: the median-seed run (lower median).
+    let mut fd: Vec<&CompareRun<'_>> = here
+        .iter()
+        .copied()
+        .filter(|r| r.estimator == "fd")
+        .collect();
+    fd.sort_by(|a, b| {
+        a.final_gap()
+            .total_cmp(&b.final_gap())
+            .then(a.seed.cmp(&b.seed))
+    });
+    if let Some(m) = fd.get((fd.len().max(1) - 1) / 2)
+        && let Some(tr) = m.run.trajectory.as_ref()
+    {
+        curves.push(movement_series(
+            &format!(
+                "finite differences (median seed {}, gap {:.1e})",
+                m.seed,
+                m.final_gap()
+            ),
+            tr,
+        ));
+    }
+    let (fig, task_title) = if t == "via" {
+        ("fig3", "via point")
+    } else {
+        ("fig2", "reach")
+    };
+    let repr = if p == "dmp" {
+        "motor primitive"
+    } else {
+        "splines"
+    };
+    Ok(movement_plot(
+        &dir.join(format!("{fig}_{t}_{p}")),
+        &format!(
+            "{}: {task_title} task, {repr}",
+            if fig == "fig3" { "Fig. 3" } else { "Fig. 2" }
+        ),
+        &curves,
+    )?)
 }
 
 /// Median and inter-quartile band over seeds at every update; updates after a

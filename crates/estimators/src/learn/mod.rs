@@ -286,31 +286,9 @@ pub fn learn(
 ) -> Result<LearnResult, LearnError> {
     let k = task.num_params();
     let s = task.num_steps();
-    if config.budget == 0 {
-        return Err(InvalidOption {
-            name: "rollouts (budget)",
-            reason: "must be at least 1 rollout".into(),
-        }
-        .into());
-    }
-    let blocks = task.blocks();
-    method.check(&Problem {
-        num_params: k,
-        num_steps: s,
-        blocks: blocks.as_deref(),
-    })?;
     let mut theta = task.initial_theta();
     let stream = |i: u64| if config.pegasus { 0 } else { i };
-    let first = request(method, &theta, config.seed, stream(1), 1, k)?;
-    let n = first.rollouts(k);
-    if n > config.budget {
-        return Err(InvalidOption {
-            name: "rollouts (budget)",
-            reason: format!("{} rollouts do not cover one update of {n}", config.budget),
-        }
-        .into());
-    }
-    let mut pending = Some(first);
+    let mut pending = Some(first_request(task, method, config, &theta, stream(1))?);
     let (mut j, mut steps, mut extras) = task
         .evaluate_with_extras(&theta)
         .map_err(LearnError::Task)?;
@@ -321,7 +299,6 @@ pub fn learn(
         noise_free_return: j,
         gap: task.gap(j),
     }];
-    let mut stopped = false;
     let initial = IterationInfo {
         iteration: 0,
         rollouts: 0,
@@ -334,11 +311,7 @@ pub fn learn(
         rollout_returns: &[],
         extras: &extras,
     };
-    for o in observers.iter_mut() {
-        if o.observe(&initial).is_break() {
-            stopped = true;
-        }
-    }
+    let mut stopped = notify(observers, &initial);
     let mut batch = RolloutBatch::new(k, s);
     let mut iteration: u64 = 0;
     while !stopped {
@@ -367,22 +340,7 @@ pub fn learn(
                 (Batch::Evaluated { offsets, returns }, returns)
             }
         };
-        let update = method
-            .update(&theta, view)
-            .map_err(|source| LearnError::Method { iteration, source })?;
-        if update.delta.len() != k {
-            return Err(LearnError::Method {
-                iteration,
-                source: EstimatorError::LengthMismatch {
-                    what: "parameter change",
-                    expected: k,
-                    found: update.delta.len(),
-                },
-            });
-        }
-        for (t, d) in theta.iter_mut().zip(&update.delta) {
-            *t += d;
-        }
+        let update = apply_update(method, &mut theta, view, iteration)?;
         rollouts += n as u64;
         if theta.iter().any(|t| !t.is_finite()) {
             return Err(LearnError::Diverged { iteration });
@@ -415,11 +373,7 @@ pub fn learn(
             rollout_returns: returns,
             extras: &extras,
         };
-        for o in observers.iter_mut() {
-            if o.observe(&info).is_break() {
-                stopped = true;
-            }
-        }
+        stopped = notify(observers, &info);
     }
     Ok(LearnResult {
         final_return: j,
@@ -431,6 +385,80 @@ pub fn learn(
         stopped,
         history,
     })
+}
+
+/// The checks before the first rollout (a budget of at least one update, the
+/// method against the task) and the method's first request.
+fn first_request(
+    task: &dyn Task,
+    method: &mut dyn Method,
+    config: &LearnConfig,
+    theta: &[f64],
+    stream_iter: u64,
+) -> Result<Request, LearnError> {
+    let k = task.num_params();
+    if config.budget == 0 {
+        return Err(InvalidOption {
+            name: "rollouts (budget)",
+            reason: "must be at least 1 rollout".into(),
+        }
+        .into());
+    }
+    let blocks = task.blocks();
+    method.check(&Problem {
+        num_params: k,
+        num_steps: task.num_steps(),
+        blocks: blocks.as_deref(),
+    })?;
+    let first = request(method, theta, config.seed, stream_iter, 1, k)?;
+    let n = first.rollouts(k);
+    if n > config.budget {
+        return Err(InvalidOption {
+            name: "rollouts (budget)",
+            reason: format!("{} rollouts do not cover one update of {n}", config.budget),
+        }
+        .into());
+    }
+    Ok(first)
+}
+
+/// Shows `info` to every observer (all of them, even after one asks to
+/// stop); true if any asked to stop.
+fn notify(observers: &mut [&mut dyn Observer], info: &IterationInfo<'_>) -> bool {
+    let mut stop = false;
+    for o in observers.iter_mut() {
+        if o.observe(info).is_break() {
+            stop = true;
+        }
+    }
+    stop
+}
+
+/// The method's update of θ from the batch, applied: θ ← θ + Δθ.
+fn apply_update(
+    method: &mut dyn Method,
+    theta: &mut [f64],
+    view: Batch<'_>,
+    iteration: u64,
+) -> Result<Update, LearnError> {
+    let k = theta.len();
+    let update = method
+        .update(theta, view)
+        .map_err(|source| LearnError::Method { iteration, source })?;
+    if update.delta.len() != k {
+        return Err(LearnError::Method {
+            iteration,
+            source: EstimatorError::LengthMismatch {
+                what: "parameter change",
+                expected: k,
+                found: update.delta.len(),
+            },
+        });
+    }
+    for (t, d) in theta.iter_mut().zip(&update.delta) {
+        *t += d;
+    }
+    Ok(update)
 }
 
 /// The method's request for update `iteration`, drawn from its own stream.
