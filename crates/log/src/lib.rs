@@ -110,6 +110,7 @@
 pub mod channels;
 pub mod error;
 pub mod foxglove;
+mod metadata;
 pub mod observer;
 pub mod reader;
 pub mod records;

@@ -209,14 +209,13 @@ impl Method for Reps {
     }
 
     fn request(&mut self, theta: &[f64], rng: &mut ChaCha8Rng) -> Result<Request, EstimatorError> {
-        let k = theta.len();
-        if self.cov.as_ref().is_none_or(|c| c.k != k) {
-            self.cov = Some(Covariance::isotropic(k, self.sigma0));
-        }
-        let cov = self.cov.as_ref().expect("set above");
-        Ok(Request::Evaluate {
-            offsets: cov.offsets(self.population, rng),
-        })
+        Ok(Covariance::request(
+            &mut self.cov,
+            theta.len(),
+            self.sigma0,
+            self.population,
+            rng,
+        ))
     }
 
     fn update(&mut self, theta: &[f64], batch: Batch<'_>) -> Result<Update, EstimatorError> {

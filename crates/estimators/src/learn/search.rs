@@ -7,7 +7,7 @@
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::method::{Batch, InvalidOption};
+use super::method::{Batch, InvalidOption, Request};
 use crate::EstimatorError;
 use crate::linalg::sym_eigen;
 
@@ -105,6 +105,25 @@ impl Covariance {
             factor[i + i * k] = sigma0;
         }
         Self { k, cov, factor }
+    }
+
+    /// The request of a method that samples N(θ, Σ) from Σ = σ0² I on: `cov`
+    /// (re)started isotropic when missing or of another dimension, then
+    /// `population` offsets drawn from it.
+    pub(crate) fn request(
+        cov: &mut Option<Covariance>,
+        k: usize,
+        sigma0: f64,
+        population: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Request {
+        let cov = match cov {
+            Some(c) if c.k == k => c,
+            slot => slot.insert(Covariance::isotropic(k, sigma0)),
+        };
+        Request::Evaluate {
+            offsets: cov.offsets(population, rng),
+        }
     }
 
     /// Σ, column-major.
