@@ -16,11 +16,18 @@ use assert_cmd::Command;
 /// binary (artifact dependencies are unstable), and `CARGO_BIN_EXE_<name>`
 /// and assert_cmd's `Command::cargo_bin` only know the binaries of the
 /// package under test. So: `CARGO_BIN_EXE_motorskill` from the environment if
-/// set (a binary built elsewhere), else `cargo build -p motorskill-cli --bin
-/// motorskill` once per test process, into the target directory this test
-/// binary lives in (`<target>/<profile>/deps/`), with the same profile
-/// (release when debug assertions are off, dev otherwise) and `--locked`
-/// under CI. Cargo does nothing when the binary is up to date.
+/// set (a binary built elsewhere), else `cargo build --workspace --bin
+/// motorskill --examples` once per test process, into the target directory
+/// this test binary lives in (`<target>/<profile>/deps/`), with the same
+/// profile (release when debug assertions are off, dev otherwise) and
+/// `--locked` under CI.
+///
+/// `--workspace --examples` resolves features as `cargo test --workspace`
+/// does (every member, dev-dependencies on), so after that command the build
+/// is a no-op (under a second). `-p motorskill-cli` resolved features for the
+/// CLI alone and rebuilt most of the dependency tree (about 5 minutes of a CI
+/// run, 2026-12-22); `--workspace --bin motorskill` alone, without
+/// dev-dependencies, still rebuilt the experiments and the CLI.
 pub fn motorskill() -> Command {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     Command::new(BIN.get_or_init(|| {
@@ -44,7 +51,7 @@ fn build_motorskill() -> PathBuf {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut build = std::process::Command::new(cargo);
     build
-        .args(["build", "-p", "motorskill-cli", "--bin", "motorskill"])
+        .args(["build", "--workspace", "--bin", "motorskill", "--examples"])
         .args(["--profile", profile])
         .arg("--manifest-path")
         .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.toml"))
