@@ -78,6 +78,53 @@ fn table6(
     Ok(sol)
 }
 
+/// The `(off, n)` diagonal block (n×n, column-major) of the K×K
+/// column-major matrix `full`.
+fn block_of(full: &[f64], k: usize, (off, n): (usize, usize)) -> Vec<f64> {
+    let mut f = vec![0.0; n * n];
+    for (j, col) in f.chunks_exact_mut(n).enumerate() {
+        let src = (off + j) * k + off;
+        col.copy_from_slice(&full[src..src + n]);
+    }
+    f
+}
+
+/// Table 6 line 5 for the block `(off, n)`: g = Σ_m Σ_k c_k a_k r_k, from
+/// the batch's per-step sums (rows of K).
+fn gradient_block(batch: &RolloutBatch, (off, n): (usize, usize)) -> Vec<f64> {
+    let mut g = vec![0.0; n];
+    for row in batch
+        .cumulative_reward_sum()
+        .chunks_exact(batch.num_params())
+    {
+        for (gi, v) in g.iter_mut().zip(&row[off..off + n]) {
+            *gi += v;
+        }
+    }
+    g
+}
+
+/// Φ Φᵀ = Σ_h φ_h φ_hᵀ (n×n, column-major) over the rows φ_h of Φ:
+/// the lower triangle accumulated, then mirrored (it is symmetric).
+fn phi_phi_t<'a>(rows: impl Iterator<Item = &'a [f64]>, n: usize) -> Vec<f64> {
+    let mut ppt = vec![0.0; n * n];
+    for p in rows {
+        for c in 0..n {
+            let pc = p[c];
+            let col = &mut ppt[c * n + c..(c + 1) * n];
+            for (d, v) in col.iter_mut().zip(&p[c..]) {
+                *d += pc * v;
+            }
+        }
+    }
+    for c in 0..n {
+        for row in c + 1..n {
+            ppt[c + row * n] = ppt[row + c * n];
+        }
+    }
+    ppt
+}
+
 /// The lines of Table 6 for the block `(off, n)` of the parameters, with
 /// `(Φ, r̄)` given: Φ as S' rows of K (stride K), r̄ of length S'.
 fn table6_solve(
@@ -95,20 +142,11 @@ fn table6_solve(
     let mf = m as f64;
     // The other sums are kept by the batch, accumulated at push time.
     // Line 4: F = Σ_m Σ_k c_k ψ_kᵀ (this block of the K×K sum `full`).
-    let mut f = vec![0.0; n * n];
-    for (j, col) in f.chunks_exact_mut(n).enumerate() {
-        let src = (off + j) * k + off;
-        col.copy_from_slice(&full[src..src + n]);
-    }
+    let f = block_of(full, k, (off, n));
     // Line 6: Φ = [φ_0 … φ_H], φ_h = Σ_m c_h: rows of the S×K sum, stride K.
     let phi_row = |step: usize| &phi_all[step * k + off..step * k + off + n];
     // Line 5: g = Σ_m Σ_k c_k a_k r_k.  Line 7: r̄_h = Σ_m a_h r_h.
-    let mut g = vec![0.0; n];
-    for row in batch.cumulative_reward_sum().chunks_exact(k) {
-        for (gi, v) in g.iter_mut().zip(&row[off..off + n]) {
-            *gi += v;
-        }
-    }
+    let g = gradient_block(batch, (off, n));
     check_finite_matrix(&f, F_NAME)?;
     let fisher: Vec<f64> = f.iter().map(|v| v / mf).collect();
     let phi_t = |x: &[f64], out: &mut [f64]| {
@@ -124,24 +162,8 @@ fn table6_solve(
             axpy(out, yk, phi_row(step));
         }
     };
-    // G = M F − Φ Φᵀ (n×n), Φ Φᵀ = Σ_h φ_h φ_hᵀ (symmetric: lower triangle,
-    // then mirrored).
-    let mut ppt = vec![0.0; n * n];
-    for step in 0..s {
-        let p = phi_row(step);
-        for c in 0..n {
-            let pc = p[c];
-            let col = &mut ppt[c * n + c..(c + 1) * n];
-            for (d, v) in col.iter_mut().zip(&p[c..]) {
-                *d += pc * v;
-            }
-        }
-    }
-    for c in 0..n {
-        for row in c + 1..n {
-            ppt[c + row * n] = ppt[row + c * n];
-        }
-    }
+    // G = M F − Φ Φᵀ (n×n).
+    let ppt = phi_phi_t((0..s).map(phi_row), n);
     if let Regularization::PseudoInverse { rcond } = *reg {
         let cond = condition_general(&f, n);
         // Schur complement in the baselines: G w = M g − Φ r̄, b = (r̄ − Φᵀw)/M.

@@ -223,6 +223,26 @@ struct Batched {
 }
 
 impl Batched {
+    fn new(
+        inner: Box<dyn Method>,
+        callable: &Arc<Callable>,
+        prepared: &Arc<Mutex<Prepared>>,
+        sharing: NoiseSharing,
+        seed: u64,
+        budget: usize,
+    ) -> Self {
+        Batched {
+            inner,
+            callable: Arc::clone(callable),
+            prepared: Arc::clone(prepared),
+            sharing,
+            seed,
+            budget: budget as u64,
+            used: 0,
+            last: 0,
+        }
+    }
+
     fn prepare(&self, theta: &[f64], request: &Request, stream: u64) -> Prepared {
         let k = theta.len();
         let mut p = Prepared::default();
@@ -488,20 +508,12 @@ pub fn learn(
         times,
     });
     let prepared = Arc::new(Mutex::new(Prepared::default()));
-    let mut method = Batched {
-        inner,
-        callable: Arc::clone(&callable),
-        prepared: Arc::clone(&prepared),
-        sharing: if shared_noise {
-            NoiseSharing::Shared
-        } else {
-            NoiseSharing::Independent
-        },
-        seed,
-        budget: budget as u64,
-        used: 0,
-        last: 0,
+    let sharing = if shared_noise {
+        NoiseSharing::Shared
+    } else {
+        NoiseSharing::Independent
     };
+    let mut method = Batched::new(inner, &callable, &prepared, sharing, seed, budget);
     let task = PreparedTask {
         callable,
         prepared,
@@ -515,34 +527,14 @@ pub fn learn(
     // Ctrl-C and the callback, once per update, with the GIL held only for them.
     let mut interrupted: Option<PyErr> = None;
     let mut watch = |info: &IterationInfo<'_>| -> ControlFlow<()> {
-        Python::attach(|py| {
-            if let Err(e) = py.check_signals() {
+        match signals_and_callback(callback.as_ref(), info) {
+            Ok(false) => ControlFlow::Continue(()),
+            Ok(true) => ControlFlow::Break(()),
+            Err(e) => {
                 interrupted = Some(e);
-                return ControlFlow::Break(());
+                ControlFlow::Break(())
             }
-            let Some(cb) = &callback else {
-                return ControlFlow::Continue(());
-            };
-            let theta = match to_array(py, info.theta.to_vec(), &[info.theta.len()]) {
-                Ok(t) => t,
-                Err(e) => {
-                    interrupted = Some(e);
-                    return ControlFlow::Break(());
-                }
-            };
-            match cb
-                .bind(py)
-                .call1((info.iteration, info.rollouts, info.noise_free_return, theta))
-                .and_then(|r| r.is_truthy())
-            {
-                Ok(true) => ControlFlow::Break(()),
-                Ok(false) => ControlFlow::Continue(()),
-                Err(e) => {
-                    interrupted = Some(e);
-                    ControlFlow::Break(())
-                }
-            }
-        })
+        }
     };
     let settings = serde_json::json!({
         "command": "motorskill.learn (Python)",
@@ -552,13 +544,7 @@ pub fn learn(
             "num_params": task.theta0.len(), "num_steps": steps,
         },
     });
-    let mut run_log = match &log {
-        Some(path) => Some(
-            RunLog::create(path, &settings, env!("CARGO_PKG_VERSION"))
-                .map_err(|e| PyValueError::new_err(e.to_string()))?,
-        ),
-        None => None,
-    };
+    let mut run_log = open_log(log.as_deref(), &settings)?;
     let (result, log_error) = without_gil(py, || {
         let mut log_obs = run_log.as_mut().map(|l| LogObserver::new(l, ""));
         let mut observers: Vec<&mut dyn Observer> = vec![&mut watch];
@@ -583,6 +569,35 @@ pub fn learn(
         return Err(e);
     }
     result_of(py, result.map_err(loop_error)?, written)
+}
+
+/// Once per update, with the GIL: Ctrl-C (an error) and the user's
+/// `callback(iteration, rollouts, noise_free_return, theta)`; true when
+/// the callback asks to stop.
+fn signals_and_callback(callback: Option<&Py<PyAny>>, info: &IterationInfo<'_>) -> PyResult<bool> {
+    Python::attach(|py| {
+        py.check_signals()?;
+        let Some(cb) = callback else {
+            return Ok(false);
+        };
+        let theta = to_array(py, info.theta.to_vec(), &[info.theta.len()])?;
+        cb.bind(py)
+            .call1((info.iteration, info.rollouts, info.noise_free_return, theta))
+            .and_then(|r| r.is_truthy())
+    })
+}
+
+/// The run's MCAP log at `path`, if one was asked for, opened with the
+/// run's settings.
+fn open_log(
+    path: Option<&std::path::Path>,
+    settings: &serde_json::Value,
+) -> PyResult<Option<RunLog>> {
+    path.map(|p| {
+        RunLog::create(p, settings, env!("CARGO_PKG_VERSION"))
+            .map_err(|e| PyValueError::new_err(e.to_string()))
+    })
+    .transpose()
 }
 
 /// The initial parameter vector: `x0` (checked against the policy), else

@@ -377,6 +377,16 @@ impl<E: GradientEstimator> PolicyGradient<E> {
         if let [whole] = fitted.as_slice() {
             self.state.track(&gradient, &whole.fisher);
         }
+        self.schedule_next(sigma, z)?;
+        Ok(Update {
+            delta,
+            gradient_norm: crate::linalg::norm2(&gradient),
+        })
+    }
+
+    /// The next batch's M and σ (batch growth and σ annealing), from the
+    /// update's statistic `z` and this batch's σ.
+    fn schedule_next(&mut self, sigma: f64, z: f64) -> Result<(), EstimatorError> {
         // Pflug's test resets when it fires: ask it once per update.
         let fired = [
             self.schedule.growth.map(|g| g.trigger),
@@ -408,10 +418,7 @@ impl<E: GradientEstimator> PolicyGradient<E> {
                 })?;
             }
         }
-        Ok(Update {
-            delta,
-            gradient_norm: crate::linalg::norm2(&gradient),
-        })
+        Ok(())
     }
 }
 

@@ -69,7 +69,7 @@ use super::scene::{
     CubePrimitive, CylinderPrimitive, DeletionType, KeyValuePair, LinePrimitive, LineType,
     SceneEntity, SceneEntityDeletion, SceneUpdate, SpherePrimitive, TextPrimitive,
 };
-use crate::channels::seconds_to_ns;
+use crate::channels::{ChannelId, seconds_to_ns};
 use crate::error::LogError;
 use crate::writer::RunLog;
 
@@ -254,6 +254,65 @@ fn flight_entity(rec: &Recording, ts: Timestamp, label: &str) -> Option<SceneEnt
     Some(e)
 }
 
+/// The transforms to write, keyed by log time (ns): the recorded frames
+/// (their index and the links' transforms, with the ball's until its
+/// release), then the ball's flight after the release, each at `at(t)`.
+fn frames_by_time(
+    rec: &Recording,
+    at: impl Fn(f64) -> u64,
+    release: Option<u64>,
+) -> BTreeMap<u64, (Option<usize>, Vec<FrameTransform>)> {
+    let mut frames: BTreeMap<u64, (Option<usize>, Vec<FrameTransform>)> = BTreeMap::new();
+    let mut ball_rotation = Quaternion::IDENTITY;
+    for (i, &t) in rec.times.iter().enumerate() {
+        let ns = at(t);
+        let ts = Timestamp::from_nanos(ns);
+        let mut transforms = link_transforms(rec, i, ts);
+        if release.is_none_or(|r| ns < r) {
+            let ball = pose(&rec.ball[i]);
+            ball_rotation = ball.orientation;
+            transforms.push(transform(ts, WORLD_FRAME, BALL_FRAME, ball));
+        }
+        frames.insert(ns, (Some(i), transforms));
+    }
+    for f in &rec.flight {
+        let ns = at(f.t);
+        let ts = Timestamp::from_nanos(ns);
+        let ball = Pose::new(vec3(f.position), ball_rotation);
+        frames
+            .entry(ns)
+            .or_default()
+            .1
+            .push(transform(ts, WORLD_FRAME, BALL_FRAME, ball));
+    }
+    frames
+}
+
+/// Frame `i`'s measured and desired joint states, on `channels`
+/// (measured, desired).
+fn write_joint_frame(
+    log: &mut RunLog,
+    channels: [ChannelId; 2],
+    rec: &Recording,
+    i: usize,
+    ts: Timestamp,
+) -> Result<(), LogError> {
+    let measured = JointStates::from_slices(
+        ts,
+        &rec.joint_names,
+        &rec.joint_positions[i],
+        &rec.joint_velocities[i],
+    );
+    write_joint_states(log, channels[0], &measured)?;
+    let wanted = JointStates::from_slices(
+        ts,
+        &rec.joint_names,
+        &rec.desired_positions[i],
+        &rec.desired_velocities[i],
+    );
+    write_joint_states(log, channels[1], &wanted)
+}
+
 /// Writes the recorded swing as a Foxglove 3-D scene with its joint states,
 /// logged at `how.start + t` on the log's movement clock (see the module doc
 /// for the channels). Returns the movement-clock time (s) of its last
@@ -306,31 +365,7 @@ pub fn write_swing_scene(
     };
     write_scene_update(log, scene, &update)?;
 
-    // Keyed by log time: the recorded frames (index, transforms), then the
-    // ball's flight; written in time order, joint states with their frame.
-    let mut frames: BTreeMap<u64, (Option<usize>, Vec<FrameTransform>)> = BTreeMap::new();
-    let mut ball_rotation = Quaternion::IDENTITY;
-    for (i, &t) in rec.times.iter().enumerate() {
-        let ns = at(t);
-        let ts = Timestamp::from_nanos(ns);
-        let mut transforms = link_transforms(rec, i, ts);
-        if release.is_none_or(|r| ns < r) {
-            let ball = pose(&rec.ball[i]);
-            ball_rotation = ball.orientation;
-            transforms.push(transform(ts, WORLD_FRAME, BALL_FRAME, ball));
-        }
-        frames.insert(ns, (Some(i), transforms));
-    }
-    for f in &rec.flight {
-        let ns = at(f.t);
-        let ts = Timestamp::from_nanos(ns);
-        let ball = Pose::new(vec3(f.position), ball_rotation);
-        frames
-            .entry(ns)
-            .or_default()
-            .1
-            .push(transform(ts, WORLD_FRAME, BALL_FRAME, ball));
-    }
+    let frames = frames_by_time(rec, at, release);
     let mut flight = flight.filter(|f| f.timestamp != start);
     let mut shapes_at_release = shapes_at_release;
     let mut last = 0;
@@ -367,21 +402,7 @@ pub fn write_swing_scene(
         }
         write_frame_transforms(log, tf, &FrameTransforms { transforms })?;
         if let Some(i) = frame {
-            let ts = Timestamp::from_nanos(ns);
-            let measured = JointStates::from_slices(
-                ts,
-                &rec.joint_names,
-                &rec.joint_positions[i],
-                &rec.joint_velocities[i],
-            );
-            write_joint_states(log, joints, &measured)?;
-            let wanted = JointStates::from_slices(
-                ts,
-                &rec.joint_names,
-                &rec.desired_positions[i],
-                &rec.desired_velocities[i],
-            );
-            write_joint_states(log, desired, &wanted)?;
+            write_joint_frame(log, [joints, desired], rec, i, ts)?;
         }
         last = ns;
     }

@@ -409,7 +409,6 @@ impl MethodParams {
             Regularization::None
         };
         let batch = self.batch;
-        let step = self.step;
         Ok(match self.method {
             MethodKind::Paper(EstimatorKind::Fd) => {
                 let mut fd = FdMethod::new()
@@ -423,58 +422,7 @@ impl MethodParams {
                 }
                 Box::new(fd)
             }
-            MethodKind::Paper(e) => {
-                let estimator: Box<dyn GradientEstimator + Send + Sync> = match e {
-                    EstimatorKind::Reinforce => Box::new(Reinforce::new()),
-                    EstimatorKind::Gpomdp => Box::new(Gpomdp::new()),
-                    EstimatorKind::Enac => {
-                        let mut enac = Enac::new().regularization(regularization);
-                        if let Some(b) = blocks {
-                            enac = enac.block_diagonal(b.to_vec());
-                        }
-                        Box::new(enac)
-                    }
-                    EstimatorKind::Fd => unreachable!("fd is built above"),
-                    EstimatorKind::EnacTv => {
-                        let mut tv = EnacTv::new().regularization(regularization);
-                        if let Some(n) = o.tv_segments {
-                            tv = tv.time_segments(n);
-                        }
-                        if let Some(b) = blocks {
-                            tv = tv.block_diagonal(b.to_vec());
-                        }
-                        Box::new(tv)
-                    }
-                };
-                let exploration =
-                    Exploration::ar1(self.sigma, o.rho.unwrap_or(0.0)).map_err(|e| {
-                        ParamsError::Method {
-                            option: "sigma",
-                            reason: e.to_string(),
-                        }
-                    })?;
-                let mut m = PolicyGradient::new(estimator, exploration)
-                    .rollouts(batch.unwrap_or(DEFAULT_BATCH))
-                    .step(step.ok_or(ParamsError::MissingStep {
-                        method: self.method,
-                    })?);
-                if let Some(r) = o.reuse {
-                    m = m.reuse(r);
-                }
-                if let Some(z) = o.snr_step {
-                    m = m.snr_step(z);
-                }
-                if let Some(lambda) = o.fisher_shrinkage {
-                    m = m.fisher_shrinkage(FisherShrinkage { lambda });
-                }
-                if let Some(g) = o.batch_growth {
-                    m = m.batch_growth(g);
-                }
-                if let Some(b) = blocks {
-                    m = m.blocks(b.to_vec());
-                }
-                Box::new(m)
-            }
+            MethodKind::Paper(e) => self.policy_gradient(e, blocks, regularization)?,
             MethodKind::Cmaes => {
                 let mut m = Cmaes::new(self.sigma);
                 if let Some(n) = batch {
@@ -521,6 +469,68 @@ impl MethodParams {
                 Box::new(m)
             }
         })
+    }
+
+    /// One of the paper's gradient methods (REINFORCE, G(PO)MDP, eNAC,
+    /// eNAC-tv) with its convergence options; `blocks` are the per-DOF
+    /// parameter blocks (block-diagonal Fisher and per-block statistics).
+    fn policy_gradient(
+        &self,
+        e: EstimatorKind,
+        blocks: Option<&[usize]>,
+        regularization: Regularization,
+    ) -> Result<Box<dyn Method>, ParamsError> {
+        let o = &self.options;
+        let (batch, step) = (self.batch, self.step);
+        let estimator: Box<dyn GradientEstimator + Send + Sync> = match e {
+            EstimatorKind::Reinforce => Box::new(Reinforce::new()),
+            EstimatorKind::Gpomdp => Box::new(Gpomdp::new()),
+            EstimatorKind::Enac => {
+                let mut enac = Enac::new().regularization(regularization);
+                if let Some(b) = blocks {
+                    enac = enac.block_diagonal(b.to_vec());
+                }
+                Box::new(enac)
+            }
+            EstimatorKind::Fd => unreachable!("fd is built by build_with_blocks"),
+            EstimatorKind::EnacTv => {
+                let mut tv = EnacTv::new().regularization(regularization);
+                if let Some(n) = o.tv_segments {
+                    tv = tv.time_segments(n);
+                }
+                if let Some(b) = blocks {
+                    tv = tv.block_diagonal(b.to_vec());
+                }
+                Box::new(tv)
+            }
+        };
+        let exploration = Exploration::ar1(self.sigma, o.rho.unwrap_or(0.0)).map_err(|e| {
+            ParamsError::Method {
+                option: "sigma",
+                reason: e.to_string(),
+            }
+        })?;
+        let mut m = PolicyGradient::new(estimator, exploration)
+            .rollouts(batch.unwrap_or(DEFAULT_BATCH))
+            .step(step.ok_or(ParamsError::MissingStep {
+                method: self.method,
+            })?);
+        if let Some(r) = o.reuse {
+            m = m.reuse(r);
+        }
+        if let Some(z) = o.snr_step {
+            m = m.snr_step(z);
+        }
+        if let Some(lambda) = o.fisher_shrinkage {
+            m = m.fisher_shrinkage(FisherShrinkage { lambda });
+        }
+        if let Some(g) = o.batch_growth {
+            m = m.batch_growth(g);
+        }
+        if let Some(b) = blocks {
+            m = m.blocks(b.to_vec());
+        }
+        Ok(Box::new(m))
     }
 
     /// The parameters as JSON (for logs): method, sigma, step, step_size,
