@@ -16,7 +16,9 @@ use motorskill_io::signals::{self, Interrupted};
 use motorskill_io::stdio::{self, CLOSED_STDOUT_EXIT, StdoutError};
 use motorskill_io::util::cut_long;
 
-use motorskill_cli::commands::{accuracy, compare, estimate, learn, optimum, plot, rollout, tball};
+use motorskill_cli::commands::{
+    accuracy, compare, estimate, learn, merge, optimum, plot, rollout, slurm, tball,
+};
 
 /// Reinforcement learning of motor primitives with policy gradients
 /// (Peters & Schaal 2008).
@@ -33,6 +35,10 @@ enum Command {
     Learn(learn::LearnArgs),
     /// Compare the paper's five estimators and five parameter-space methods on both representations and tasks (Figs. 2-4).
     Compare(compare::CompareArgs),
+    /// Join the shards of a sharded compare (--shard K/N) into the unsharded outputs.
+    Merge(merge::MergeArgs),
+    /// Print a Slurm job-array script that runs a compare as shards, then merges them.
+    Slurm(slurm::SlurmArgs),
     /// Draw the Fig. 2-4 plots from an MCAP log written by learn or compare.
     Plot(plot::PlotArgs),
     /// Imitate a swing, then learn to hit a ball off a tee with the 7-DOF arm (Section 5.2).
@@ -56,6 +62,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Learn(args) => learn::run(&args),
         Command::Compare(args) => compare::run(&args),
+        Command::Merge(args) => merge::run(&args),
+        Command::Slurm(args) => slurm::run(&args),
         Command::Plot(args) => plot::run(&args),
         Command::Tball(args) => tball::run(&args),
         Command::Optimum(args) => optimum::run(&args),

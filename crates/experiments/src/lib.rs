@@ -8,7 +8,10 @@
 //!   learning methods on the T-ball and their adapters in [`tball_methods`];
 //! * [`settings`]: the settings of a learning run (one type for flags and
 //!   TOML) resolved against the tuned defaults; [`observers`]: progress bar,
-//!   the signal stop and the divergence test.
+//!   the signal stop and the divergence test;
+//! * [`shard`]: sweeps split over processes (`--shard K/N`), joined again by
+//!   [`compare::merge`]; [`slurm`]: the Slurm job-array script that runs
+//!   the shards of a sweep and their merge on a cluster.
 
 #![warn(missing_docs)]
 
@@ -16,6 +19,8 @@ pub mod compare;
 pub mod observers;
 pub mod runs;
 pub mod settings;
+pub mod shard;
+pub mod slurm;
 pub mod table;
 pub mod tball;
 pub mod tball_methods;

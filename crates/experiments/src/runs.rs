@@ -23,8 +23,12 @@ use motorskill_sim::results::DIVERGED_GAP;
 /// What to compare and how: the options of `motorskill compare`, declared
 /// once for the command line (clap, with the feature `clap`) and the log's configuration record
 /// (serde).
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+///
+/// A shard's manifest holds these options (serde), and `motorskill merge`
+/// reads them back to check that its shards belong to one sweep.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "clap", derive(clap::Args))]
+#[serde(deny_unknown_fields)]
 pub struct CompareOptions {
     /// Output directory (created if missing).
     #[cfg_attr(feature = "clap", arg(long))]
@@ -86,6 +90,13 @@ pub struct CompareOptions {
     /// whose defaults this search sets]. The score is the final gap at it.
     #[cfg_attr(feature = "clap", arg(long, allow_negative_numbers = true))]
     pub tune_rollouts: Option<usize>,
+    /// Run only shard K of N of the work units (K from 0; a unit is a
+    /// configuration with its tuning and seeds, or with --tune-seeds 0 one
+    /// seed of a configuration), balanced in rollouts, and write its
+    /// results for `motorskill merge` into --out.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "K/N"))]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<crate::shard::Shard>,
 }
 
 /// One configuration: a representation, a task and a method.

@@ -19,8 +19,15 @@ const FIGURE_STEMS: [&str; 6] = [
 
 /// Names of the files a comparison writes into `--out` (besides the
 /// figures of [`FIGURE_STEMS`]).
-pub(super) const OUTPUT_FILES: [&str; 4] =
-    ["compare.mcap", "results.csv", "results.md", "tuning.rs"];
+/// A shard (`--shard K/N`) writes the log and its manifest and data.
+pub(super) const OUTPUT_FILES: [&str; 6] = [
+    "compare.mcap",
+    "results.csv",
+    "results.md",
+    "tuning.rs",
+    crate::shard::MANIFEST,
+    crate::shard::DATA,
+];
 
 /// Whether `name` is a file a comparison writes into `--out`: an output,
 /// its `NAME.partial.EXT` of an interrupted run, or a hidden file or

@@ -66,6 +66,13 @@
 //! signal keeps its finished configurations beside them as
 //! `NAME.partial.EXT` (see [`run`]).
 //!
+//! # Shards
+//! With `--shard K/N` ([`CompareOptions::shard`]) the process runs only its
+//! share of the work units, balanced in rollouts, and writes what
+//! [`merge`] needs into `--out`; the merge writes the outputs above, byte for
+//! byte those of the unsharded run, with the code that writes them here
+//! (docs/definition.md §8; the share and its files: the `shard` module).
+//!
 //! # Reproducibility
 //! Runs are spread over threads with rayon; every run is seeded, and results
 //! are gathered in a fixed order, so all outputs are the same for any
@@ -77,6 +84,13 @@
 
 mod folder;
 mod log;
+mod merge;
+mod plan;
+mod shard;
+
+pub use merge::{MergeOptions, merge};
+pub use plan::check_shards;
+pub(crate) use plan::{Plan, prepare};
 
 pub use log::{MEDIAN_TOPIC_PREFIX, MedianRecord};
 
@@ -84,86 +98,25 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
-use motorskill_estimators::learn::{DEFAULT_BATCH, MethodParams, Problem, Task, rollout_rng};
+use anyhow::{Context, Result};
+use motorskill_estimators::learn::MethodParams;
 use motorskill_io::install::{FolderLock, install_files};
-use motorskill_io::limits::{
-    MAX_BATCH, MAX_ROLLOUTS, MAX_SEEDS, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory,
-    check_count, check_range, check_threads, effective_threads,
-};
 use motorskill_io::output::write_atomic;
 use motorskill_io::signals::Signal;
 use motorskill_log::{IterationRecord, read_log};
 use motorskill_plot::figures_from_log;
 use motorskill_plot::from_log::{GapQuartiles, gap_quartiles};
 use motorskill_sim::BenchmarkTask;
-use motorskill_sim::benchmark::{Benchmark, PolicyKind, TaskKind};
+use motorskill_sim::benchmark::{PolicyKind, TaskKind};
 use rayon::prelude::*;
 use serde_json::json;
 
 pub use crate::runs::{CompareOptions, Config};
 use crate::runs::{Outcome, Progress, run_one, run_settings, task_of};
-use crate::settings::{DEFAULT_ROLLOUTS, LearnSettings, tuned};
+use crate::settings::tuned;
 use crate::table::{Row, results_csv, results_md, row_of, tuning_rs};
 use crate::tuning::{TUNING_SEED_BASE, Tuned, arms_of, first_points, tune};
 use folder::{is_compare_output, prepare_out};
-
-/// Memory a comparison may spend on the iteration records it keeps (every
-/// update of every run, for the table, the medians and the log).
-const RECORD_MEMORY_BYTES: u64 = 2 << 30;
-
-/// Refuses a comparison whose kept records (`records` updates of
-/// `params` parameters) would need more than [`RECORD_MEMORY_BYTES`].
-fn check_records(records: u64, params: usize) -> Result<()> {
-    // The record, its θ, and room for a growing vector's doubling.
-    let per = (std::mem::size_of::<IterationRecord>() + 8 * params) as u64 * 2;
-    let need = records.saturating_mul(per);
-    if need > RECORD_MEMORY_BYTES {
-        bail!(
-            "invalid options: compare keeps every update of every run, {records} updates need about {} MB, above the limit of {} MB (use fewer --rollouts, --seeds, --tune-seeds or methods)",
-            need >> 20,
-            RECORD_MEMORY_BYTES >> 20
-        );
-    }
-    Ok(())
-}
-
-/// Checks the arguments before any work or output.
-fn validate(opts: &CompareOptions) -> Result<()> {
-    if opts.seeds == 0 {
-        bail!("invalid --seeds 0: need at least one seed");
-    }
-    if opts.rollouts == 0 {
-        bail!("invalid --rollouts 0: need a budget of at least one update");
-    }
-    if opts.tune_rollouts == Some(0) {
-        bail!("invalid --tune-rollouts 0: need a budget of at least one update");
-    }
-    let batch = opts.batch.unwrap_or(DEFAULT_BATCH) as u64;
-    check_count("batch", batch, 1, MAX_BATCH)?;
-    check_count("rollouts", opts.rollouts as u64, 1, MAX_ROLLOUTS)?;
-    if let Some(r) = opts.tune_rollouts {
-        check_count("tune-rollouts", r as u64, 1, MAX_ROLLOUTS)?;
-    }
-    check_count("tune-seeds", opts.tune_seeds as u64, 0, MAX_SEEDS)?;
-    if let Some(s) = opts.sigma {
-        check_range("sigma", s, MIN_POSITIVE, MAX_SIGMA)?;
-    }
-    if let Some(d) = opts.fd_delta {
-        check_range("fd-delta", d, MIN_POSITIVE, MAX_SIZE)?;
-    }
-    check_threads(opts.threads)?;
-    if opts.policies.is_empty() || opts.tasks.is_empty() || opts.methods.is_empty() {
-        bail!("nothing to compare: --policies, --tasks and --methods must not be empty");
-    }
-    if opts.seeds as u64 > TUNING_SEED_BASE {
-        bail!(
-            "invalid --seeds {}: at most {TUNING_SEED_BASE} (tuning seeds start there)",
-            opts.seeds
-        );
-    }
-    Ok(())
-}
 
 /// Runs the comparison: checks the options, tunes, evaluates and writes
 /// every output into a staging directory inside `out` (created if missing;
@@ -179,94 +132,50 @@ fn validate(opts: &CompareOptions) -> Result<()> {
 /// [`Summary::interrupted`] names the signal.
 pub fn run(opts: &CompareOptions) -> Result<Staged> {
     motorskill_io::signals::graceful();
-    validate(opts)?;
+    let plan = prepare(opts)?;
+    let share = match opts.shard {
+        Some(s) => Some(shard::Share::of(opts, &plan, s)?),
+        None => None,
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
         .build()
         .context("cannot start the worker threads")?;
-    // Configurations in a fixed order; settings checked before any output.
-    let mut configs = Vec::new();
-    for &policy in &opts.policies {
-        for &task in &opts.tasks {
-            for &method in &opts.methods {
-                let c = Config {
-                    policy,
-                    task,
-                    method,
-                };
-                if !configs.contains(&c) {
-                    configs.push(c);
-                }
-            }
-        }
-    }
-    let tune_budget = opts.tune_rollouts.unwrap_or(DEFAULT_ROLLOUTS);
-    for c in &configs {
-        run_settings(opts, *c, None, 0, opts.rollouts)?.learn_config()?;
-        run_settings(opts, *c, None, 0, tune_budget)?.learn_config()?;
-    }
-    let mut tasks = Vec::new();
-    for &p in &opts.policies {
-        for &t in &opts.tasks {
-            if !tasks.iter().any(|(pp, tt, _)| *pp == p && *tt == t) {
-                tasks.push((p, t, BenchmarkTask::new(Benchmark::new(p, t)?)?));
-            }
-        }
-    }
-    // Budget checks that depend on the task (M versus K, budget versus M).
-    // And the memory the kept records take: every update of every run.
-    let mut records = 0u64;
-    let mut params = 0;
-    for c in &configs {
-        let task = task_of(&tasks, *c);
-        params = params.max(task.num_params());
-        let mut per_update = [0u64; 2];
-        for (m, budget) in per_update.iter_mut().zip([opts.rollouts, tune_budget]) {
-            let s = run_settings(opts, *c, None, 0, budget)?;
-            *m = check_run(&s, task).with_context(|| c.name())? as u64;
-            // Every thread holds one batch at a time.
-            check_batch_memory(
-                "batch",
-                *m,
-                effective_threads(opts.threads),
-                task.num_steps(),
-                task.num_params(),
-            )?;
-        }
-        records = records.saturating_add(
-            (opts.seeds as u64).saturating_mul(opts.rollouts as u64 / per_update[0] + 1),
-        );
-        let points: u64 = arms_of(opts, &[*c])
-            .iter()
-            .map(|arm| first_points(opts, arm).len() as u64 + 2)
-            .sum();
-        records = records.saturating_add(
-            points
-                .saturating_mul(opts.tune_seeds as u64)
-                .saturating_mul(tune_budget as u64 / per_update[1] + 1),
-        );
-    }
-    check_records(records, params)?;
-    let (created, staging, lock) = prepare_out(&opts.out)?;
+    stage(&opts.out, |staging| {
+        pool.install(|| match &share {
+            None => compare_into(opts, &plan, staging),
+            Some(share) => shard::run_share(opts, &plan, share, staging),
+        })
+    })
+}
+
+/// Writes a comparison's (or a shard's, or a merge's) files with `write`
+/// into a staging directory inside `out` (created if missing; removed again,
+/// with the staging directory, on failure). The files reach `out` only with
+/// [`Staged::install`].
+pub(crate) fn stage(
+    out: &Path,
+    write: impl FnOnce(&Path) -> Result<(Vec<PathBuf>, Summary)>,
+) -> Result<Staged> {
+    let (created, staging, lock) = prepare_out(out)?;
     // A second signal ends compare at once: the staging folder goes with it,
     // and the output folder if this run created it and it is still empty
     // (registered in `prepare_out` before the locks, so they go first).
     let cleanup = motorskill_io::signals::register_cleanup(staging.path());
-    let result = pool.install(|| compare_into(opts, &configs, &tasks, tune_budget, staging.path()));
-    match result {
+    match write(staging.path()) {
         Ok((files, summary)) => Ok(Staged {
             summary,
             files,
             staging,
             cleanup,
-            out: opts.out.clone(),
+            out: out.to_path_buf(),
             _lock: lock,
         }),
         Err(e) => {
             drop(staging);
             drop(lock);
             if created {
-                let _ = std::fs::remove_dir(&opts.out);
+                let _ = std::fs::remove_dir(out);
             }
             Err(e)
         }
@@ -345,11 +254,11 @@ impl Staged {
 }
 
 /// The benchmark task of every (policy, task) pair compared.
-type Tasks = [(PolicyKind, TaskKind, BenchmarkTask)];
+pub(crate) type Tasks = [(PolicyKind, TaskKind, BenchmarkTask)];
 
 /// The evaluation runs of a comparison, gathered in the fixed order of
 /// (configuration, seed).
-struct Evaluation {
+pub(crate) struct Evaluation {
     /// Every run with records, named `{policy}/{task}/{method}/seed{n}`.
     runs: Vec<(String, Outcome)>,
     /// The outcomes of each configuration, by seed.
@@ -363,38 +272,95 @@ struct Evaluation {
 /// their paths and the summary.
 fn compare_into(
     opts: &CompareOptions,
-    configs: &[Config],
-    tasks: &Tasks,
-    tune_budget: usize,
+    plan: &Plan,
     staging: &Path,
 ) -> Result<(Vec<PathBuf>, Summary)> {
+    let Plan {
+        configs,
+        tasks,
+        tune_budget,
+    } = plan;
     let start = Instant::now();
-    let progress = progress_for(opts, configs, tune_budget);
+    let progress = progress_for(opts, configs, *tune_budget);
     progress.bar.set_message("tuning");
-    let tuned = choose(opts, tasks, configs, tune_budget, &progress)?;
+    let tuned = choose(opts, tasks, configs, *tune_budget, &progress)?;
     let tune_rollouts = progress.done.load(Ordering::Relaxed);
     // A signal during the search leaves it incomplete: no `tuning.rs`, and
     // no evaluation run starts.
     let tuning_complete = motorskill_io::signals::received().is_none();
     progress.bar.set_message("comparing");
-    let eval = evaluate(opts, tasks, configs, &tuned, &progress)?;
+    let outcomes = evaluate(
+        opts,
+        tasks,
+        configs,
+        &tuned,
+        &jobs_of(opts, configs),
+        &progress,
+    )?;
     progress.bar.finish_and_clear();
+    let eval = Evaluation::gather(opts, configs, outcomes);
+    write_outputs(
+        opts,
+        plan,
+        &Results {
+            tuned: &tuned,
+            eval: &eval,
+            tune_rollouts,
+            tuning_complete,
+            interrupted: motorskill_io::signals::received(),
+            elapsed_s: start.elapsed().as_secs_f64(),
+        },
+        staging,
+    )
+}
+
+/// What the outputs of a comparison are written from.
+pub(crate) struct Results<'a> {
+    /// σ, step rule and batch of every configuration.
+    pub(crate) tuned: &'a [Tuned],
+    /// Every evaluation run.
+    pub(crate) eval: &'a Evaluation,
+    /// Rollouts of the tuning runs.
+    pub(crate) tune_rollouts: u64,
+    /// Whether the grid search ran to its end.
+    pub(crate) tuning_complete: bool,
+    /// The signal that stopped the comparison, if one did.
+    pub(crate) interrupted: Option<Signal>,
+    /// Wall-clock time of tuning and evaluation, s.
+    pub(crate) elapsed_s: f64,
+}
+
+/// Writes the outputs of a comparison into `staging`: the log, the results
+/// table (CSV and markdown), `tuning.rs` when the search was complete, and
+/// the figures drawn from the log. The unsharded comparison and
+/// [`merge`] both write with it, so a merged sweep's files are those of
+/// the comparison run in one process.
+pub(crate) fn write_outputs(
+    opts: &CompareOptions,
+    plan: &Plan,
+    res: &Results<'_>,
+    staging: &Path,
+) -> Result<(Vec<PathBuf>, Summary)> {
+    let Plan {
+        configs,
+        tasks,
+        tune_budget,
+    } = plan;
+    let (tuned, eval) = (res.tuned, res.eval);
     let eval_rollouts: u64 = eval.runs.iter().map(|(_, o)| o.rollouts).sum();
-    let elapsed = start.elapsed().as_secs_f64();
-    let interrupted = motorskill_io::signals::received();
     let meta = log::metadata(&log::Metadata {
         opts,
         configs,
-        tuned: &tuned,
+        tuned,
         runs: &eval.runs,
         finished: &eval.finished,
-        tune_budget,
-        interrupted,
-        tuning_complete,
+        tune_budget: *tune_budget,
+        interrupted: res.interrupted,
+        tuning_complete: res.tuning_complete,
     });
     let rows: Vec<Row> = configs
         .iter()
-        .zip(&tuned)
+        .zip(tuned)
         .zip(&eval.per_cfg)
         .zip(&eval.finished)
         .filter(|(_, done)| **done)
@@ -403,9 +369,9 @@ fn compare_into(
     let md = results_md(&rows, opts.seeds, opts.rollouts);
     // The metadata record `results`: the totals and the results table.
     let results = json!({
-        "tune_rollouts": tune_rollouts,
+        "tune_rollouts": res.tune_rollouts,
         "eval_rollouts": eval_rollouts,
-        "elapsed_s": elapsed,
+        "elapsed_s": res.elapsed_s,
         "results_csv": results_csv(&rows),
         "results_md": md,
     });
@@ -416,17 +382,17 @@ fn compare_into(
         &results,
         tasks,
         &eval.runs,
-        &medians_of(configs, &eval),
+        &medians_of(configs, eval),
     )?;
     let mut files = vec![mcap_path.clone()];
     let mut texts = vec![
         ("results.csv", results_csv(&rows)),
         ("results.md", md.clone()),
     ];
-    if tuning_complete {
+    if res.tuning_complete {
         texts.push((
             "tuning.rs",
-            tuning_table(opts, configs, &tuned, tune_budget),
+            tuning_table(opts, configs, tuned, *tune_budget),
         ));
     }
     for (name, text) in texts {
@@ -442,10 +408,10 @@ fn compare_into(
         files,
         Summary {
             markdown: md,
-            tune_rollouts,
+            tune_rollouts: res.tune_rollouts,
             eval_rollouts,
-            elapsed_s: elapsed,
-            interrupted,
+            elapsed_s: res.elapsed_s,
+            interrupted: res.interrupted,
             finished: eval.finished.iter().filter(|d| **d).count(),
             configurations: configs.len(),
         },
@@ -455,7 +421,11 @@ fn compare_into(
 /// The progress bar over every rollout the comparison plans (grid
 /// extensions and M are not counted in advance; the bar may overrun a
 /// little).
-fn progress_for(opts: &CompareOptions, configs: &[Config], tune_budget: usize) -> Progress {
+pub(crate) fn progress_for(
+    opts: &CompareOptions,
+    configs: &[Config],
+    tune_budget: usize,
+) -> Progress {
     let eval_total = (configs.len() * opts.seeds * opts.rollouts) as u64;
     let tune_points: u64 = arms_of(opts, configs)
         .iter()
@@ -468,7 +438,7 @@ fn progress_for(opts: &CompareOptions, configs: &[Config], tune_budget: usize) -
 /// σ, step rule and batch of every configuration: the grid search on the
 /// tuning seeds, or with `--tune-seeds 0` the tuned table (σ overridden by
 /// `--sigma`).
-fn choose(
+pub(crate) fn choose(
     opts: &CompareOptions,
     tasks: &Tasks,
     configs: &[Config],
@@ -494,44 +464,61 @@ fn choose(
         .collect())
 }
 
-/// Runs every (configuration, seed) with its chosen settings, in parallel,
-/// gathered in a fixed order.
-fn evaluate(
+/// Every evaluation run of a comparison, (configuration index, seed), in
+/// the fixed order of the results.
+pub(crate) fn jobs_of(opts: &CompareOptions, configs: &[Config]) -> Vec<(usize, u64)> {
+    (0..configs.len())
+        .flat_map(|i| (0..opts.seeds as u64).map(move |s| (i, s)))
+        .collect()
+}
+
+/// Runs the evaluation `jobs` (configuration index, seed) with their chosen
+/// settings (`tuned`, by configuration index), in parallel, gathered in the
+/// order of `jobs`.
+pub(crate) fn evaluate(
     opts: &CompareOptions,
     tasks: &Tasks,
     configs: &[Config],
     tuned: &[Tuned],
+    jobs: &[(usize, u64)],
     progress: &Progress,
-) -> Result<Evaluation> {
-    let jobs: Vec<(usize, u64)> = (0..configs.len())
-        .flat_map(|i| (0..opts.seeds as u64).map(move |s| (i, s)))
-        .collect();
-    let outcomes: Vec<Result<Outcome>> = jobs
-        .par_iter()
+) -> Result<Vec<Outcome>> {
+    jobs.par_iter()
         .map(|&(i, seed)| {
             let cfg = configs[i];
             let settings = run_settings(opts, cfg, Some(tuned[i].choice), seed, opts.rollouts)?;
             run_one(task_of(tasks, cfg), &settings, progress)
         })
-        .collect();
-    let mut runs: Vec<(String, Outcome)> = Vec::with_capacity(jobs.len());
-    let mut per_cfg: Vec<Vec<Outcome>> = vec![Vec::new(); configs.len()];
-    for (&(i, seed), o) in jobs.iter().zip(outcomes) {
-        let o = o?;
-        if !o.records.is_empty() {
-            runs.push((format!("{}/seed{seed}", configs[i].name()), o.clone()));
+        .collect()
+}
+
+impl Evaluation {
+    /// The evaluation of every configuration from the outcomes of
+    /// [`jobs_of`], in its order.
+    pub(crate) fn gather(
+        opts: &CompareOptions,
+        configs: &[Config],
+        outcomes: Vec<Outcome>,
+    ) -> Self {
+        let jobs = jobs_of(opts, configs);
+        let mut runs: Vec<(String, Outcome)> = Vec::with_capacity(jobs.len());
+        let mut per_cfg: Vec<Vec<Outcome>> = vec![Vec::new(); configs.len()];
+        for (&(i, seed), o) in jobs.iter().zip(outcomes) {
+            if !o.records.is_empty() {
+                runs.push((format!("{}/seed{seed}", configs[i].name()), o.clone()));
+            }
+            per_cfg[i].push(o);
         }
-        per_cfg[i].push(o);
+        let finished = per_cfg
+            .iter()
+            .map(|o| o.iter().all(|o| !o.interrupted))
+            .collect();
+        Evaluation {
+            runs,
+            per_cfg,
+            finished,
+        }
     }
-    let finished = per_cfg
-        .iter()
-        .map(|o| o.iter().all(|o| !o.interrupted))
-        .collect();
-    Ok(Evaluation {
-        runs,
-        per_cfg,
-        finished,
-    })
 }
 
 /// The median curve (gap quartiles over the seeds) of every finished
@@ -567,28 +554,4 @@ fn tuning_table(
             opts.tune_seeds
         ),
     )
-}
-
-/// The checks `learn` makes before its first rollout: the method's options
-/// against the task, and the budget against its first update (asked of the
-/// method as the loop asks it).
-fn check_run(settings: &LearnSettings, task: &BenchmarkTask) -> Result<usize> {
-    let mut method = settings.method(Some(task.num_steps()))?;
-    method.check(&Problem {
-        num_params: task.num_params(),
-        num_steps: task.num_steps(),
-        blocks: None,
-    })?;
-    let budget = settings.learn_config()?.budget;
-    if budget == 0 {
-        bail!("invalid option rollouts (budget): must be at least 1 rollout");
-    }
-    let mut rng = rollout_rng(0, 1, u32::MAX);
-    let m = method
-        .request(&task.initial_theta(), &mut rng)?
-        .rollouts(task.num_params());
-    if budget < m {
-        bail!("invalid option rollouts (budget): {budget} rollouts do not cover one update of {m}");
-    }
-    Ok(m)
 }

@@ -1,0 +1,124 @@
+//! `motorskill slurm --shards N --out DIR -- compare [OPTIONS]`: prints the
+//! Slurm job-array script of a sharded comparison and its merge
+//! ([`motorskill_experiments::slurm`]), after checking the compare options
+//! and the shard count as the shards will.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, FromArgMatches};
+
+use motorskill_experiments::compare::{self, CompareOptions};
+use motorskill_experiments::shard::MAX_SHARDS;
+use motorskill_experiments::slurm::SlurmScript;
+use motorskill_io::limits::check_count;
+
+/// Arguments of `motorskill slurm`.
+#[derive(Debug, Args)]
+pub struct SlurmArgs {
+    /// Shards N: the array's tasks, one `--shard K/N` each.
+    #[arg(long, allow_negative_numbers = true)]
+    pub shards: u64,
+    /// The sweep's folder: shard K writes DIR/shard-K, the merge
+    /// DIR/merged (on a file system every node sees).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// CPUs of each array task; the shard's --threads.
+    #[arg(long, default_value_t = 2, allow_negative_numbers = true)]
+    pub cpus_per_task: u64,
+    /// Time limit of each task (sbatch --time, e.g. 02:00:00).
+    #[arg(long)]
+    pub time: Option<String>,
+    /// Partition (sbatch --partition).
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Account (sbatch --account).
+    #[arg(long)]
+    pub account: Option<String>,
+    /// Job name [default: motorskill-compare].
+    #[arg(long)]
+    pub job_name: Option<String>,
+    /// The motorskill executable the jobs run [default: this one].
+    #[arg(long, value_name = "PATH")]
+    pub motorskill: Option<PathBuf>,
+    /// The sharded command and its options, after `--`: `compare [OPTIONS]`
+    /// (without --out, --shard and --threads, which the script sets).
+    #[arg(last = true, required = true, value_name = "COMMAND")]
+    pub command: Vec<String>,
+}
+
+/// Runs `motorskill slurm`: checks, then the script on stdout.
+pub fn run(args: &SlurmArgs) -> Result<()> {
+    check_count("shards", args.shards, 1, MAX_SHARDS as u64)?;
+    check_count("cpus-per-task", args.cpus_per_task, 1, 4096)?;
+    let (name, options) = args
+        .command
+        .split_first()
+        .context("missing command after --")?;
+    if name != "compare" {
+        bail!("cannot shard `{name}`: motorskill slurm runs shards of compare");
+    }
+    for own in ["--out", "--shard", "--threads"] {
+        if options
+            .iter()
+            .any(|o| o == own || o.starts_with(&format!("{own}=")))
+        {
+            bail!("invalid option {own} after --: the script sets it for every shard");
+        }
+    }
+    for (flag, value) in [
+        ("time", &args.time),
+        ("partition", &args.partition),
+        ("account", &args.account),
+        ("job-name", &args.job_name),
+    ] {
+        if let Some(v) = value
+            && (v.is_empty() || v.chars().any(char::is_control))
+        {
+            bail!("invalid --{flag} {v:?}: must be non-empty, on one line");
+        }
+    }
+    let out = std::path::absolute(&args.out)
+        .with_context(|| format!("invalid --out {}", args.out.display()))?;
+    // The options parsed and checked as a shard will parse and check them.
+    let cmd = CompareOptions::augment_args(clap::Command::new("compare").no_binary_name(true));
+    let mut words: Vec<String> = options.to_vec();
+    words.extend([
+        "--out".to_string(),
+        out.join("shard-0").display().to_string(),
+    ]);
+    let matches = cmd
+        .try_get_matches_from(&words)
+        .map_err(|e| anyhow::anyhow!("invalid compare options after --: {}", first_line(&e)))?;
+    let opts = CompareOptions::from_arg_matches(&matches)
+        .map_err(|e| anyhow::anyhow!("invalid compare options after --: {}", first_line(&e)))?;
+    compare::check_shards(&opts, args.shards as usize)?;
+    let motorskill = match &args.motorskill {
+        Some(p) => std::path::absolute(p)
+            .with_context(|| format!("invalid --motorskill {}", p.display()))?,
+        None => std::env::current_exe().context("cannot find the motorskill executable")?,
+    };
+    let script = SlurmScript {
+        motorskill,
+        command: args.command.clone(),
+        shards: args.shards as usize,
+        out,
+        job_name: args
+            .job_name
+            .clone()
+            .unwrap_or_else(|| "motorskill-compare".to_string()),
+        cpus_per_task: args.cpus_per_task as usize,
+        time: args.time.clone(),
+        partition: args.partition.clone(),
+        account: args.account.clone(),
+    };
+    motorskill_io::stdio::out(&script.render())?;
+    Ok(())
+}
+
+/// The first line of a clap error, without its `error: ` prefix.
+fn first_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let line = text.lines().next().unwrap_or_default();
+    line.strip_prefix("error: ").unwrap_or(line).to_string()
+}
