@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 mod common;
 
-use common::{fails_with, files_in, succeeds};
+use common::{fails_with, files_in, interrupted_after, succeeds};
 
 /// A small sweep of four configurations (one DMP panel of two tasks, a
 /// paper method and a parameter-space method), tuned on two seeds.
@@ -279,6 +279,51 @@ fn merge_refuses_a_set_that_is_not_one_whole_sweep() {
 }
 
 #[test]
+fn a_shard_stopped_by_a_signal_leaves_no_manifest() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("stopped");
+    let o = out.to_str().unwrap();
+    // A long shard, stopped by SIGINT.
+    let stopped = interrupted_after(
+        &[
+            "compare",
+            "--policies",
+            "dmp",
+            "--tasks",
+            "reach",
+            "--methods",
+            "enac,pibb",
+            "--rollouts",
+            "2000000",
+            "--tune-seeds",
+            "0",
+            "--seeds",
+            "2",
+            "--shard",
+            "1/2",
+            "--out",
+            o,
+        ],
+        1500,
+    );
+    assert_eq!(
+        stopped.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&stopped.stderr)
+    );
+    let names = files_in(&out);
+    assert!(names.contains(&"compare.mcap".to_string()), "{names:?}");
+    assert!(!names.iter().any(|n| n.starts_with("shard.")), "{names:?}");
+    let merged = dir.path().join("merged");
+    fails_with(
+        &["merge", o, "--out", merged.to_str().unwrap()],
+        "did not finish",
+    );
+    assert!(!merged.exists());
+}
+
+#[test]
 fn a_stopped_shard_is_named_and_runs_again() {
     let dir = tempfile::tempdir().unwrap();
     let parts = shards(dir.path(), 2, &[]);
@@ -483,4 +528,102 @@ fn merge_help_and_slurm_help_name_their_arguments() {
     assert!(h.contains("SHARD_DIR") && h.contains("--out"));
     let h = String::from_utf8(succeeds(["slurm", "--help"]).stdout).unwrap();
     assert!(h.contains("--shards") && h.contains("--cpus-per-task"));
+}
+
+/// A small T-ball run: three seeds of two updates.
+const TBALL: &[&str] = &[
+    "tball",
+    "--rollouts",
+    "30",
+    "--batch",
+    "15",
+    "--seeds",
+    "3",
+    "--json",
+];
+
+fn tball(extra: &[&str]) -> serde_json::Value {
+    let mut args = TBALL.to_vec();
+    args.extend_from_slice(extra);
+    let mut v: serde_json::Value = serde_json::from_slice(&succeeds(&args).stdout).unwrap();
+    // The one number that differs between runs.
+    assert!(v["elapsed_s"].as_f64().unwrap() > 0.0);
+    v.as_object_mut().unwrap().remove("elapsed_s");
+    v
+}
+
+#[test]
+fn tball_shards_merge_into_the_unsharded_curves_and_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let full = dir.path().join("full");
+    let summary = tball(&["--out", full.to_str().unwrap()]);
+    let parts: Vec<PathBuf> = (0..2)
+        .map(|k| dir.path().join(format!("shard-{k}")))
+        .collect();
+    for (k, p) in parts.iter().enumerate() {
+        let shard = format!("{k}/2");
+        let own = tball(&["--shard", &shard, "--out", p.to_str().unwrap()]);
+        // Seeds 0 and 2 in shard 0, seed 1 in shard 1.
+        let seeds = if k == 0 { 2 } else { 1 };
+        assert_eq!(
+            own["seeds"].as_array().map_or(1, Vec::len),
+            seeds,
+            "shard {k}"
+        );
+        assert_eq!(files_in(p), ["shard.bin", "shard.json"]);
+    }
+    let merged = dir.path().join("merged");
+    let out = merge(&parts, &merged);
+    let mut got: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    got.as_object_mut().unwrap().remove("elapsed_s");
+    assert_eq!(got, summary, "the merged summary is the unsharded one");
+    assert_eq!(files_in(&full), files_in(&merged));
+    for name in files_in(&full) {
+        assert!(
+            std::fs::read(full.join(&name)).unwrap() == std::fs::read(merged.join(&name)).unwrap(),
+            "{name} differs"
+        );
+    }
+    // Refusals: a compare shard beside them, a missing one, bad shards.
+    let cmp = dir.path().join("compare-shard");
+    compare(&cmp, &["--shard", "0/4"]);
+    let o = dir.path().join("refused");
+    let os = o.to_str().unwrap();
+    let (p0, p1) = (parts[0].to_str().unwrap(), parts[1].to_str().unwrap());
+    fails_with(
+        &["merge", p0, cmp.to_str().unwrap(), "--out", os],
+        "a shard of compare, not of tball",
+    );
+    fails_with(&["merge", p1, "--out", os], "shard 0 of 2 missing");
+    fails_with(
+        &["tball", "--seeds", "3", "--shard", "0/2"],
+        "writes its results into --out",
+    );
+    fails_with(
+        &["tball", "--seeds", "2", "--shard", "2/3", "--out", os],
+        "this sweep has 2 work units",
+    );
+    assert!(!o.exists());
+    let d = dir.path().to_str().unwrap();
+    fails_with(
+        &[
+            "slurm", "--shards", "2", "--out", d, "--", "tball", "--log", "x.mcap",
+        ],
+        "invalid option --log after --",
+    );
+    fails_with(
+        &[
+            "slurm", "--shards", "4", "--out", d, "--", "tball", "--seeds", "3",
+        ],
+        "at most 3 shards",
+    );
+    let s = String::from_utf8(
+        succeeds([
+            "slurm", "--shards", "3", "--out", d, "--", "tball", "--seeds", "10",
+        ])
+        .stdout,
+    )
+    .unwrap();
+    assert!(s.contains("#SBATCH --job-name=motorskill-tball\n"), "{s}");
+    assert!(s.contains(" tball --seeds 10 --threads "), "{s}");
 }

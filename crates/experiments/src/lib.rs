@@ -10,7 +10,7 @@
 //!   TOML) resolved against the tuned defaults; [`observers`]: progress bar,
 //!   the signal stop and the divergence test;
 //! * [`shard`]: sweeps split over processes (`--shard K/N`), joined again by
-//!   [`compare::merge`]; [`slurm`]: the Slurm job-array script that runs
+//!   [`compare::merge`] and [`tball_shard::merge`]; [`slurm`]: the Slurm job-array script that runs
 //!   the shards of a sweep and their merge on a cluster.
 
 #![warn(missing_docs)]
@@ -24,4 +24,5 @@ pub mod slurm;
 pub mod table;
 pub mod tball;
 pub mod tball_methods;
+pub mod tball_shard;
 pub mod tuning;

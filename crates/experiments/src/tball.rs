@@ -10,7 +10,7 @@ use std::sync::Arc;
 use anyhow::{Context, Result};
 use motorskill_estimators::learn::{IterationInfo, LearnConfig, Method, Observer, learn};
 use motorskill_sim::tball::DEFAULT_URDF;
-use motorskill_sim::tball_task::TballTask;
+use motorskill_sim::tball_task::{SwingResult, TballTask};
 
 use crate::observers::{InterruptObserver, ProgressObserver};
 use motorskill_io::output::write_atomic;
@@ -76,6 +76,8 @@ pub fn extra(info: &IterationInfo<'_>, name: &str) -> f64 {
 pub struct SeedRun {
     /// The JSON summary of the seed.
     pub summary: serde_json::Value,
+    /// Its scalars.
+    pub outcome: SeedOutcome,
     /// (rollouts, noise-free distance) at every update.
     pub curve: Vec<(u64, f64)>,
     /// (rollouts, noise-free return) at every update.
@@ -163,32 +165,99 @@ pub fn run_seed(
         }
         Err(e) => return Err(e.into()),
     };
-    let mut summary = serde_json::json!({
-        "seed": config.seed,
-        "final_distance": distance,
-        "final_hit": hit,
-        "best_distance": best.distance,
-        "final_return": result.final_return,
-        "rollouts": result.rollouts,
-        "iterations": result.iterations,
-        "steps": result.steps,
-        "tracking_rms": rms,
-        "tracking_max": max,
-        "speed_ratio": speed,
-        "interrupted": result.stopped,
-        "distance_curve": best.curve.iter().map(|(r, d)| serde_json::json!([r, d])).collect::<Vec<_>>(),
-        "theta": result.theta,
-    });
-    if diverged {
-        summary["final_diverged"] = serde_json::json!(true);
-    }
-    Ok(SeedRun {
-        summary,
-        curve: best.curve,
-        return_curve: best.return_curve,
+    let outcome = SeedOutcome {
+        seed: config.seed,
+        final_distance: distance,
+        final_hit: hit,
+        best_distance: best.distance,
+        final_return: result.final_return,
+        rollouts: result.rollouts,
+        iterations: result.iterations,
+        steps: result.steps,
+        tracking_rms: rms,
+        tracking_max: max,
+        speed_ratio: speed,
         interrupted: result.stopped,
-        theta: result.theta,
-    })
+        final_diverged: diverged,
+    };
+    Ok(SeedRun::new(
+        outcome,
+        best.curve,
+        best.return_curve,
+        result.theta,
+    ))
+}
+
+/// The scalars of one seed's outcome, exactly (a shard keeps them, see
+/// [`tball_shard`](crate::tball_shard)); [`SeedRun::summary`] is their JSON
+/// with the curve and θ.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SeedOutcome {
+    /// The seed.
+    pub seed: u64,
+    /// Noise-free distance of the final θ, m (0 if its swing diverged).
+    pub final_distance: f64,
+    /// Whether the final swing hit the ball.
+    pub final_hit: bool,
+    /// Longest noise-free distance seen, m.
+    pub best_distance: f64,
+    /// Noise-free return of the final θ.
+    pub final_return: f64,
+    /// Learning rollouts.
+    pub rollouts: u64,
+    /// Updates.
+    pub iterations: u64,
+    /// Simulation steps.
+    pub steps: u64,
+    /// RMS tracking error of the final swing, rad.
+    pub tracking_rms: f64,
+    /// Largest tracking error of the final swing, rad.
+    pub tracking_max: f64,
+    /// Largest joint speed of the final swing over its limit.
+    pub speed_ratio: f64,
+    /// Whether a signal stopped the seed.
+    pub interrupted: bool,
+    /// Whether the final swing's physics diverged.
+    pub final_diverged: bool,
+}
+
+impl SeedRun {
+    /// The run of `outcome`, with its curves and final θ.
+    pub fn new(
+        outcome: SeedOutcome,
+        curve: Vec<(u64, f64)>,
+        return_curve: Vec<(u64, f64)>,
+        theta: Vec<f64>,
+    ) -> Self {
+        let o = &outcome;
+        let mut summary = serde_json::json!({
+            "seed": o.seed,
+            "final_distance": o.final_distance,
+            "final_hit": o.final_hit,
+            "best_distance": o.best_distance,
+            "final_return": o.final_return,
+            "rollouts": o.rollouts,
+            "iterations": o.iterations,
+            "steps": o.steps,
+            "tracking_rms": o.tracking_rms,
+            "tracking_max": o.tracking_max,
+            "speed_ratio": o.speed_ratio,
+            "interrupted": o.interrupted,
+            "distance_curve": curve.iter().map(|(r, d)| serde_json::json!([r, d])).collect::<Vec<_>>(),
+            "theta": theta,
+        });
+        if o.final_diverged {
+            summary["final_diverged"] = serde_json::json!(true);
+        }
+        SeedRun {
+            interrupted: o.interrupted,
+            summary,
+            outcome,
+            curve,
+            return_curve,
+            theta,
+        }
+    }
 }
 
 /// Name and media type of the URDF attached to a T-ball log.
@@ -252,6 +321,140 @@ pub fn write_swing_scenes(
         write_swing_scene(log, rec, &how)?;
     }
     Ok(start)
+}
+
+/// The imitated swing's outcome, as the summary reports it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Imitation {
+    /// Noise-free distance, m.
+    pub distance: f64,
+    /// Whether it hit the ball.
+    pub hit: bool,
+    /// RMS tracking error, rad.
+    pub tracking_rms: f64,
+    /// Largest tracking error, rad.
+    pub tracking_max: f64,
+}
+
+impl Imitation {
+    /// The outcome of the imitated swing `swing`.
+    pub fn of(swing: &SwingResult) -> Self {
+        Imitation {
+            distance: swing.episode.distance,
+            hit: swing.episode.hit,
+            tracking_rms: swing.episode.tracking_rms,
+            tracking_max: swing.episode.tracking_max,
+        }
+    }
+}
+
+/// The summary of a whole run: one seed's own, or every seed's with the
+/// median curve; then the imitation's swing, the time and whether a signal
+/// stopped the run as a whole (each seed has its own flag).
+pub fn summary_of(
+    runs: &[SeedRun],
+    distance: &QuartileCurve,
+    imitation: &Imitation,
+    elapsed: f64,
+    interrupted: bool,
+) -> serde_json::Value {
+    let mut summary = if runs.len() == 1 {
+        runs[0].summary.clone()
+    } else {
+        serde_json::json!({
+            "seeds": runs.iter().map(|r| r.summary.clone()).collect::<Vec<_>>(),
+            "median_curve": distance.x.iter().zip(&distance.median).map(|(x, y)| serde_json::json!([x, y])).collect::<Vec<_>>(),
+            "final_distance": distance.median.last().copied().unwrap_or(f64::NAN),
+            "rollouts": runs[0].summary["rollouts"].clone(),
+        })
+    };
+    summary["imitation_distance"] = serde_json::json!(imitation.distance);
+    summary["imitation_hit"] = serde_json::json!(imitation.hit);
+    summary["imitation_tracking_rms"] = serde_json::json!(imitation.tracking_rms);
+    summary["imitation_tracking_max"] = serde_json::json!(imitation.tracking_max);
+    summary["elapsed_s"] = serde_json::json!(elapsed);
+    summary["interrupted"] = serde_json::json!(interrupted);
+    summary
+}
+
+/// The one-line summary `tball` prints without `--json`.
+pub fn summary_line(
+    summary: &serde_json::Value,
+    imitation: &Imitation,
+    method: &str,
+    seeds_run: usize,
+    elapsed: f64,
+) -> String {
+    format!(
+        "imitation: {:.2} m ({}); after {} rollouts of {}: {:.2} m{} ({elapsed:.1} s)",
+        imitation.distance,
+        if imitation.hit { "hit" } else { "missed" },
+        summary["rollouts"],
+        method,
+        summary["final_distance"].as_f64().unwrap_or(f64::NAN),
+        if seeds_run > 1 {
+            format!(" (median of {seeds_run} seeds)")
+        } else {
+            String::new()
+        },
+    )
+}
+
+/// Writes the curves ([`write_curves`]) into a staging folder inside `dir`
+/// and moves them into place in one step
+/// ([`install_files`](motorskill_io::install::install_files)); an
+/// interrupted run (`partial`) keeps the files of an earlier run and writes
+/// its own beside them as `NAME.partial.EXT`.
+pub fn install_curves(
+    dir: &std::path::Path,
+    distance: &QuartileCurve,
+    ret: &QuartileCurve,
+    seeds: usize,
+    method: &str,
+    partial: bool,
+) -> Result<()> {
+    install_with(dir, partial, |staging| {
+        write_curves(staging, distance, ret, seeds, method)
+    })
+}
+
+/// Runs `write` on a staging folder inside `dir`, then moves the files it
+/// wrote into `dir` in one step (beside earlier ones as `.partial` with
+/// `partial`).
+pub fn install_with(
+    dir: &std::path::Path,
+    partial: bool,
+    write: impl FnOnce(&std::path::Path) -> Result<()>,
+) -> Result<()> {
+    let staging = tempfile::Builder::new()
+        .prefix(".motorskill-tball-")
+        .tempdir_in(dir)
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "cannot write to output directory {}: {}",
+                dir.display(),
+                motorskill_io::output::io_reason(&e)
+            )
+        })?;
+    let token = motorskill_io::signals::register_cleanup(staging.path());
+    let result = (|| -> Result<()> {
+        write(staging.path())?;
+        let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(staging.path())?
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.is_file())
+            .collect();
+        files.sort();
+        motorskill_io::install::install_files(
+            dir,
+            &files,
+            partial,
+            &[],
+            &staging.path().join(".replaced"),
+        )
+    })();
+    motorskill_io::signals::forget_cleanup(token);
+    result
 }
 
 /// Median and quartiles over the seeds of one quantity at each rollout

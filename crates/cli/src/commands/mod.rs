@@ -1,6 +1,7 @@
 //! One module per `motorskill` command: its clap arguments, the wiring of
 //! the library (experiments, run log, plots, settings) and what it prints.
-//! Commands do not use one another.
+//! Commands do not use one another, except that `slurm` parses the options
+//! of the commands it shards (`compare`, `tball`) as they will.
 
 pub mod accuracy;
 pub mod compare;

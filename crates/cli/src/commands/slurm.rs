@@ -1,6 +1,6 @@
-//! `motorskill slurm --shards N --out DIR -- compare [OPTIONS]`: prints the
-//! Slurm job-array script of a sharded comparison and its merge
-//! ([`motorskill_experiments::slurm`]), after checking the compare options
+//! `motorskill slurm --shards N --out DIR -- compare|tball [OPTIONS]`:
+//! prints the Slurm job-array script of a sharded run and its merge
+//! ([`motorskill_experiments::slurm`]), after checking the command's options
 //! and the shard count as the shards will.
 
 use std::path::PathBuf;
@@ -9,9 +9,12 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, FromArgMatches};
 
 use motorskill_experiments::compare::{self, CompareOptions};
-use motorskill_experiments::shard::MAX_SHARDS;
+use motorskill_experiments::shard::{MAX_SHARDS, Shard};
 use motorskill_experiments::slurm::SlurmScript;
+use motorskill_experiments::tball_shard::seeds_of;
 use motorskill_io::limits::check_count;
+
+use super::tball::TballArgs;
 
 /// Arguments of `motorskill slurm`.
 #[derive(Debug, Args)]
@@ -35,14 +38,15 @@ pub struct SlurmArgs {
     /// Account (sbatch --account).
     #[arg(long)]
     pub account: Option<String>,
-    /// Job name [default: motorskill-compare].
+    /// Job name [default: motorskill-COMMAND].
     #[arg(long)]
     pub job_name: Option<String>,
     /// The motorskill executable the jobs run [default: this one].
     #[arg(long, value_name = "PATH")]
     pub motorskill: Option<PathBuf>,
     /// The sharded command and its options, after `--`: `compare [OPTIONS]`
-    /// (without --out, --shard and --threads, which the script sets).
+    /// or `tball [OPTIONS]` (without --out, --shard and --threads, which the
+    /// script sets, and without --log).
     #[arg(last = true, required = true, value_name = "COMMAND")]
     pub command: Vec<String>,
 }
@@ -55,10 +59,12 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
         .command
         .split_first()
         .context("missing command after --")?;
-    if name != "compare" {
-        bail!("cannot shard `{name}`: motorskill slurm runs shards of compare");
+    if name != "compare" && name != "tball" {
+        bail!("cannot shard `{name}`: motorskill slurm runs shards of compare and tball");
     }
-    for own in ["--out", "--shard", "--threads"] {
+    // A shard's own options: the script sets them, or (a log) every task
+    // would write the same file.
+    for own in ["--out", "--shard", "--threads", "--log"] {
         if options
             .iter()
             .any(|o| o == own || o.starts_with(&format!("{own}=")))
@@ -81,18 +87,28 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
     let out = std::path::absolute(&args.out)
         .with_context(|| format!("invalid --out {}", args.out.display()))?;
     // The options parsed and checked as a shard will parse and check them.
-    let cmd = CompareOptions::augment_args(clap::Command::new("compare").no_binary_name(true));
     let mut words: Vec<String> = options.to_vec();
     words.extend([
         "--out".to_string(),
         out.join("shard-0").display().to_string(),
     ]);
-    let matches = cmd
-        .try_get_matches_from(&words)
-        .map_err(|e| anyhow::anyhow!("invalid compare options after --: {}", first_line(&e)))?;
-    let opts = CompareOptions::from_arg_matches(&matches)
-        .map_err(|e| anyhow::anyhow!("invalid compare options after --: {}", first_line(&e)))?;
-    compare::check_shards(&opts, args.shards as usize)?;
+    let invalid =
+        |e: clap::Error| anyhow::anyhow!("invalid {name} options after --: {}", first_line(&e));
+    if name == "compare" {
+        let cmd = CompareOptions::augment_args(clap::Command::new("compare").no_binary_name(true));
+        let matches = cmd.try_get_matches_from(&words).map_err(invalid)?;
+        let opts = CompareOptions::from_arg_matches(&matches).map_err(invalid)?;
+        compare::check_shards(&opts, args.shards as usize)?;
+    } else {
+        let cmd = TballArgs::augment_args(clap::Command::new("tball").no_binary_name(true));
+        let matches = cmd.try_get_matches_from(&words).map_err(invalid)?;
+        let opts = TballArgs::from_arg_matches(&matches).map_err(invalid)?;
+        let shard = Shard {
+            index: 0,
+            count: args.shards as usize,
+        };
+        seeds_of(shard, opts.seeds, opts.rollouts)?;
+    }
     let motorskill = match &args.motorskill {
         Some(p) => std::path::absolute(p)
             .with_context(|| format!("invalid --motorskill {}", p.display()))?,
@@ -106,7 +122,7 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
         job_name: args
             .job_name
             .clone()
-            .unwrap_or_else(|| "motorskill-compare".to_string()),
+            .unwrap_or_else(|| format!("motorskill-{name}")),
         cpus_per_task: args.cpus_per_task as usize,
         time: args.time.clone(),
         partition: args.partition.clone(),

@@ -16,15 +16,18 @@ pub use motorskill_estimators::learn::StepKind;
 use motorskill_estimators::learn::{LearnConfig, Method, MethodKind, MethodParams, Problem, Task};
 use motorskill_primitives::rollout::NoiseSharing;
 use motorskill_sim::tball::{ARM7_URDF, ArmDynamicsKind, TballConfig, TballSim};
-use motorskill_sim::tball_task::{JointScales, SwingResult, TballNoise, TballTask};
+use motorskill_sim::tball_task::{JointScales, TballNoise, TballTask};
 
 use motorskill_experiments::observers::interrupt_flag;
 use motorskill_experiments::settings::{MethodParser, step_parser};
+use motorskill_experiments::shard::Shard;
 use motorskill_experiments::tball::{
-    QuartileCurve, SeedReport, SeedRun, run_seed, seed_curves, write_curves, write_swing_scenes,
+    Imitation, SeedReport, SeedRun, install_curves, run_seed, seed_curves, summary_line,
+    summary_of, write_swing_scenes,
 };
 use motorskill_experiments::tball_methods::{MethodFlags, build, dof_weight_scales, resolve};
-use motorskill_io::install::{install_files, lock_folder};
+use motorskill_experiments::tball_shard::{seeds_of, write_shard};
+use motorskill_io::install::lock_folder;
 use motorskill_io::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_count, check_range,
     check_threads,
@@ -130,6 +133,12 @@ pub struct TballArgs {
     /// Print one JSON summary object on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Run only shard K of N of the seeds (K from 0; the seeds dealt
+    /// round-robin) and write its results for `motorskill merge` into --out
+    /// instead of the curves.
+    #[arg(long, value_name = "K/N")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shard: Option<Shard>,
 }
 
 /// `--step-shrink`: how the step shrinks with the estimate's noise.
@@ -212,43 +221,6 @@ pub fn run(args: &TballArgs) -> Result<()> {
     {
         let _ = std::fs::remove_dir_all(dir);
     }
-    result
-}
-
-/// Writes the curves ([`write_curves`]) into a staging folder inside `dir`
-/// and moves them into place in one step ([`install_files`]); an
-/// interrupted run (`partial`) keeps the files of an earlier run and writes
-/// its own beside them as `NAME.partial.EXT`.
-fn install_curves(
-    dir: &std::path::Path,
-    distance: &QuartileCurve,
-    ret: &QuartileCurve,
-    seeds: usize,
-    method: &str,
-    partial: bool,
-) -> Result<()> {
-    let staging = tempfile::Builder::new()
-        .prefix(".motorskill-tball-")
-        .tempdir_in(dir)
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "cannot write to output directory {}: {}",
-                dir.display(),
-                motorskill_io::output::io_reason(&e)
-            )
-        })?;
-    let token = motorskill_io::signals::register_cleanup(staging.path());
-    let result = (|| -> Result<()> {
-        write_curves(staging.path(), distance, ret, seeds, method)?;
-        let mut files: Vec<PathBuf> = std::fs::read_dir(staging.path())?
-            .flatten()
-            .map(|e| e.path())
-            .filter(|p| p.is_file())
-            .collect();
-        files.sort();
-        install_files(dir, &files, partial, &[], &staging.path().join(".replaced"))
-    })();
-    motorskill_io::signals::forget_cleanup(token);
     result
 }
 
@@ -406,6 +378,7 @@ fn settings_json(args: &TballArgs, resolved: &MethodParams, task: &TballTask) ->
 /// or a signal stopped one (the last run then holds its partial updates).
 fn run_seeds(
     args: &TballArgs,
+    offsets: &[usize],
     task: &TballTask,
     make_method: &dyn Fn() -> Result<Box<dyn Method>>,
     mut log: Option<&mut RunLog>,
@@ -413,7 +386,7 @@ fn run_seeds(
 ) -> Result<Vec<SeedRun>> {
     let base = LearnConfig::default().budget(args.rollouts).seed(args.seed);
     let mut runs = Vec::new();
-    for i in 0..args.seeds {
+    for &i in offsets {
         let seed = args.seed + i as u64;
         let mut method = make_method()?;
         // Each seed's records after the previous seed's: the log stays in
@@ -447,71 +420,42 @@ fn run_seeds(
     Ok(runs)
 }
 
-/// The summary of the whole run: one seed's own, or every seed's with the
-/// median curve; then the imitation's swing, the time and whether a signal
-/// stopped the run as a whole (each seed has its own flag).
-fn summary_of(
-    runs: &[SeedRun],
-    distance: &QuartileCurve,
-    imitation: &SwingResult,
-    elapsed: f64,
-    interrupted: bool,
-) -> serde_json::Value {
-    let mut summary = if runs.len() == 1 {
-        runs[0].summary.clone()
-    } else {
-        serde_json::json!({
-            "seeds": runs.iter().map(|r| r.summary.clone()).collect::<Vec<_>>(),
-            "median_curve": distance.x.iter().zip(&distance.median).map(|(x, y)| serde_json::json!([x, y])).collect::<Vec<_>>(),
-            "final_distance": distance.median.last().copied().unwrap_or(f64::NAN),
-            "rollouts": runs[0].summary["rollouts"].clone(),
-        })
-    };
-    summary["imitation_distance"] = serde_json::json!(imitation.episode.distance);
-    summary["imitation_hit"] = serde_json::json!(imitation.episode.hit);
-    summary["imitation_tracking_rms"] = serde_json::json!(imitation.episode.tracking_rms);
-    summary["imitation_tracking_max"] = serde_json::json!(imitation.episode.tracking_max);
-    summary["elapsed_s"] = serde_json::json!(elapsed);
-    summary["interrupted"] = serde_json::json!(interrupted);
-    summary
-}
-
 /// The summary on standard output: JSON, or one line. Through `stdio`: a
 /// closed stdout ends quietly (141), a full one in one line.
 fn print_summary(
     args: &TballArgs,
     summary: &serde_json::Value,
-    imitation: &SwingResult,
+    imitation: &Imitation,
     method: MethodKind,
     seeds_run: usize,
     elapsed: f64,
 ) -> Result<()> {
     if args.json {
         motorskill_io::stdio::outln(&summary.to_string())?;
-        return Ok(());
+    } else {
+        motorskill_io::stdio::outln(&summary_line(
+            summary,
+            imitation,
+            method.name(),
+            seeds_run,
+            elapsed,
+        ))?;
     }
-    motorskill_io::stdio::outln(&format!(
-        "imitation: {:.2} m ({}); after {} rollouts of {}: {:.2} m{} ({elapsed:.1} s)",
-        imitation.episode.distance,
-        if imitation.episode.hit {
-            "hit"
-        } else {
-            "missed"
-        },
-        summary["rollouts"],
-        method,
-        summary["final_distance"].as_f64().unwrap_or(f64::NAN),
-        if seeds_run > 1 {
-            format!(" (median of {seeds_run} seeds)")
-        } else {
-            String::new()
-        },
-    ))?;
     Ok(())
 }
 
 fn run_tball(args: &TballArgs) -> Result<()> {
     check_counts(args)?;
+    // The seeds (offsets from --seed) this process runs: all, or its shard's.
+    let offsets = match args.shard {
+        Some(shard) => {
+            if args.out.is_none() {
+                bail!("invalid --shard {shard}: a shard writes its results into --out DIR");
+            }
+            seeds_of(shard, args.seeds, args.rollouts)?
+        }
+        None => (0..args.seeds).collect(),
+    };
     let resolved = resolve_method(args)?;
     // The folder locked for the whole run: a second run into it stops at once.
     let _folder_lock = match &args.out {
@@ -540,13 +484,33 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         None => None,
     };
     let start = Instant::now();
-    let imitation = task.swing(task.imitation_theta(), false)?;
+    let imitation = Imitation::of(&task.swing(task.imitation_theta(), false)?);
     let interrupt = interrupt_flag();
-    let runs = run_seeds(args, &task, &make_method, log.as_mut(), &interrupt)?;
+    let runs = run_seeds(
+        args,
+        &offsets,
+        &task,
+        &make_method,
+        log.as_mut(),
+        &interrupt,
+    )?;
     let elapsed = start.elapsed().as_secs_f64();
     let (distance, ret) = seed_curves(&runs);
     let interrupted = runs.iter().any(|r| r.interrupted);
-    if let Some(dir) = &args.out {
+    if let (Some(dir), Some(shard)) = (&args.out, args.shard) {
+        // A stopped shard writes nothing there: the merge finds no manifest.
+        if !interrupted {
+            write_shard(
+                dir,
+                shard,
+                args,
+                &runs,
+                &imitation,
+                resolved.method.name(),
+                elapsed,
+            )?;
+        }
+    } else if let Some(dir) = &args.out {
         install_curves(
             dir,
             &distance,
@@ -594,7 +558,7 @@ fn run_tball(args: &TballArgs) -> Result<()> {
             message: format!(
                 "kept the updates of {} of {} seeds, the last one stopped early{log_note}",
                 runs.len(),
-                args.seeds
+                offsets.len()
             ),
         }
         .into());

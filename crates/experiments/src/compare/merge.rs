@@ -14,102 +14,71 @@
 //! the units the sweep's plan gives it. Any other set is refused in one line
 //! naming the missing, duplicated or mismatched shard.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use motorskill_io::limits::{read_limited, read_text_limited};
-use serde_json::Value;
 
-use super::shard::{Manifest, ShardData, Unit, shares};
+use super::shard::{ShardData, Unit, shares};
 use super::{Evaluation, Plan, Results, Staged, choose, jobs_of, prepare, stage, write_outputs};
 use crate::runs::{CompareOptions, Outcome, Progress};
-use crate::shard::{DATA, FORMAT, MANIFEST};
+use crate::shard::{ShardDir, check_out, check_set, read_data, read_manifest};
 use crate::tuning::Tuned;
-
-/// Largest manifest read.
-const MAX_MANIFEST_BYTES: u64 = 64 << 20;
-/// Largest data file read.
-const MAX_DATA_BYTES: u64 = 16 << 30;
 
 /// What to merge: the options of `motorskill merge`.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct MergeOptions {
-    /// The shards' output folders (`compare --shard K/N --out DIR`), all N
-    /// of one sweep, in any order.
+    /// The shards' output folders (`compare --shard K/N --out DIR`, or
+    /// `tball --shard K/N --out DIR`), all N of one sweep, in any order.
     #[cfg_attr(feature = "clap", arg(required = true, value_name = "SHARD_DIR"))]
     pub shards: Vec<PathBuf>,
-    /// Output directory of the merged comparison (created if missing; as
-    /// `compare --out`).
+    /// Output directory of the merged run (created if missing; as the
+    /// command's own `--out`).
     #[cfg_attr(feature = "clap", arg(long))]
     pub out: PathBuf,
-}
-
-/// One shard read back: its folder, manifest and exact results.
-struct Read {
-    dir: PathBuf,
-    manifest: Manifest,
 }
 
 /// Checks the shards (see the module's documentation) and writes the merged
 /// comparison into a staging directory inside `opts.out`; nothing is
 /// written if a check fails. [`Staged::install`] moves the files into place.
 pub fn merge(opts: &MergeOptions) -> Result<Staged> {
-    let read: Vec<Read> = opts
+    let read: Vec<ShardDir> = opts
         .shards
         .iter()
-        .map(|d| read_manifest(d))
+        .map(|d| read_manifest(d, &["compare.mcap", "compare.partial.mcap"]))
         .collect::<Result<_>>()?;
-    let first = &read[0];
-    for r in &read[1..] {
-        same_sweep(first, r)?;
+    merge_read(opts, &read)
+}
+
+/// [`merge`] of shards whose manifests are read.
+pub fn merge_read(opts: &MergeOptions, read: &[ShardDir]) -> Result<Staged> {
+    for r in read {
+        if r.manifest.command != "compare" {
+            bail!(
+                "shard {} is a shard of `{}`, not of compare",
+                r.dir.display(),
+                r.manifest.command
+            );
+        }
     }
+    let by_index = check_set(read, &["out", "threads", "shard"])?;
+    check_out(&opts.out, read)?;
+    let first = by_index[0];
     let count = first.manifest.shard.count;
-    let mut by_index: Vec<Option<&Read>> = vec![None; count];
-    for r in &read {
-        let k = r.manifest.shard.index;
-        if let Some(other) = by_index[k] {
-            bail!(
-                "shard {} is given twice: {} and {}",
-                r.manifest.shard,
-                other.dir.display(),
-                r.dir.display()
-            );
-        }
-        by_index[k] = Some(r);
-    }
-    let missing: Vec<String> = (0..count)
-        .filter(|k| by_index[*k].is_none())
-        .map(|k| k.to_string())
-        .collect();
-    if !missing.is_empty() {
-        bail!(
-            "incomplete sweep: shard{} {} of {count} missing (run them, then merge all {count})",
-            if missing.len() == 1 { "" } else { "s" },
-            missing.join(", "),
-        );
-    }
-    for r in &read {
-        if opts.out.exists() && same_dir(&opts.out, &r.dir) {
-            bail!(
-                "cannot merge into {}: it is shard {}'s folder; choose a new folder",
-                opts.out.display(),
-                r.manifest.shard
-            );
-        }
-    }
+    let options: CompareOptions = serde_json::from_value(first.manifest.options.clone())
+        .map_err(|e| anyhow::anyhow!("invalid shard manifest in {}: {e}", first.dir.display()))?;
     let sweep = CompareOptions {
         out: opts.out.clone(),
         threads: 0,
         shard: None,
-        ..first.manifest.options.clone()
+        ..options
     };
     let plan = prepare(&sweep)
         .with_context(|| format!("invalid options in shard {}", first.dir.display()))?;
     let planned = shares(&sweep, &plan, count);
     let mut tuned: Vec<Option<Tuned>> = vec![None; plan.configs.len()];
     let mut outcomes: Vec<Option<Outcome>> = vec![None; plan.configs.len() * sweep.seeds];
-    for (k, r) in by_index.iter().flatten().enumerate() {
+    for (k, r) in by_index.iter().enumerate() {
         let names: Vec<String> = planned[k].iter().map(|u| u.name(&plan.configs)).collect();
         if names != r.manifest.units {
             bail!(
@@ -146,7 +115,10 @@ pub fn merge(opts: &MergeOptions) -> Result<Staged> {
     let results = Results {
         tuned: &tuned,
         eval: &eval,
-        tune_rollouts: read.iter().map(|r| r.manifest.tune_rollouts).sum(),
+        tune_rollouts: read
+            .iter()
+            .map(|r| r.manifest.totals["tune_rollouts"].as_u64().unwrap_or(0))
+            .sum(),
         tuning_complete: true,
         interrupted: None,
         elapsed_s: read.iter().map(|r| r.manifest.elapsed_s).sum(),
@@ -156,133 +128,13 @@ pub fn merge(opts: &MergeOptions) -> Result<Staged> {
     })
 }
 
-/// Reads a shard folder's manifest.
-fn read_manifest(dir: &Path) -> Result<Read> {
-    let shown = dir.display();
-    if !dir.is_dir() {
-        bail!("cannot read shard {shown}: not a folder");
-    }
-    let path = dir.join(MANIFEST);
-    if !path.exists() {
-        if dir.join("compare.partial.mcap").exists() || dir.join("compare.mcap").exists() {
-            bail!(
-                "shard {shown} did not finish (no {MANIFEST}; a stopped shard keeps only its log): run it again"
-            );
-        }
-        bail!("{shown} is not a shard's folder: it holds no {MANIFEST}");
-    }
-    let text = read_text_limited(&path, MAX_MANIFEST_BYTES, "shard manifest")?;
-    let manifest: Manifest = serde_json::from_str(&text)
-        .map_err(|e| anyhow::anyhow!("invalid shard manifest {}: {e}", path.display()))?;
-    if manifest.format != FORMAT {
-        bail!(
-            "invalid shard manifest {}: format `{}`, expected `{FORMAT}`",
-            path.display(),
-            manifest.format
-        );
-    }
-    if manifest.command != "compare" {
-        bail!(
-            "shard {shown} is a shard of `{}`: merge joins compare shards",
-            manifest.command
-        );
-    }
-    let s = manifest.shard;
-    if s.count == 0 || s.index >= s.count {
-        bail!("invalid shard manifest {}: shard {s}", path.display());
-    }
-    Ok(Read {
-        dir: dir.to_path_buf(),
-        manifest,
-    })
-}
-
-/// Refuses a shard of another sweep than `first`'s: another version, shard
-/// count or option.
-fn same_sweep(first: &Read, r: &Read) -> Result<()> {
-    let (a, b) = (&first.manifest, &r.manifest);
-    let foreign = |what: String| -> Result<()> {
-        bail!(
-            "shard {} is from another sweep than {}: {what}",
-            r.dir.display(),
-            first.dir.display()
-        )
-    };
-    if a.version != b.version {
-        return foreign(format!(
-            "written by motorskill {}, not {}",
-            b.version, a.version
-        ));
-    }
-    if a.shard.count != b.shard.count {
-        return foreign(format!(
-            "it is shard {} of {}, not of {}",
-            b.shard.index, b.shard.count, a.shard.count
-        ));
-    }
-    let sweep = |o: &CompareOptions| -> Result<serde_json::Map<String, Value>> {
-        let mut v = match serde_json::to_value(o)? {
-            Value::Object(m) => m,
-            _ => serde_json::Map::new(),
-        };
-        for own in ["out", "threads", "shard"] {
-            v.remove(own);
-        }
-        Ok(v)
-    };
-    let (va, vb) = (sweep(&a.options)?, sweep(&b.options)?);
-    let mut keys: Vec<&String> = va.keys().chain(vb.keys()).collect();
-    keys.sort();
-    keys.dedup();
-    for k in keys {
-        let (x, y) = (va.get(k), vb.get(k));
-        if x != y {
-            let show = |v: Option<&Value>| v.map_or("unset".to_string(), Value::to_string);
-            return foreign(format!(
-                "--{} is {} there, {} here",
-                k.replace('_', "-"),
-                show(y),
-                show(x)
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// Reads and checks a shard's data file.
-fn read_data(r: &Read) -> Result<ShardData> {
-    let path = r.dir.join(DATA);
-    let damaged = |why: &str| {
-        anyhow::anyhow!(
-            "shard {} is damaged: {} {why}; run the shard again",
-            r.dir.display(),
-            path.display()
-        )
-    };
-    if !path.exists() {
-        return Err(damaged("is missing"));
-    }
-    let bytes = read_limited(&path, MAX_DATA_BYTES, "shard data")?;
-    if bytes.len() as u64 != r.manifest.data_bytes {
-        return Err(damaged(&format!(
-            "has {} bytes, its manifest says {}",
-            bytes.len(),
-            r.manifest.data_bytes
-        )));
-    }
-    if crc32fast::hash(&bytes) != r.manifest.data_crc32 {
-        return Err(damaged("does not match its manifest's CRC-32"));
-    }
-    postcard::from_bytes(&bytes).map_err(|e| damaged(&format!("cannot be decoded ({e})")))
-}
-
 /// Puts a shard's tuning results and run outcomes in their places; refuses
 /// data that does not hold exactly the shard's units.
 fn fill(
     sweep: &CompareOptions,
     plan: &Plan,
     units: &[Unit],
-    r: &Read,
+    r: &ShardDir,
     data: ShardData,
     tuned: &mut [Option<Tuned>],
     outcomes: &mut [Option<Outcome>],
@@ -321,12 +173,4 @@ fn fill(
         outcomes[at] = Some(d.outcome());
     }
     Ok(())
-}
-
-/// Whether two paths name the same folder.
-fn same_dir(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    }
 }

@@ -88,7 +88,7 @@ mod merge;
 mod plan;
 mod shard;
 
-pub use merge::{MergeOptions, merge};
+pub use merge::{MergeOptions, merge, merge_read};
 pub use plan::check_shards;
 pub(crate) use plan::{Plan, prepare};
 

@@ -13,8 +13,8 @@
 //! rollouts ([`plan`](crate::shard::plan)).
 //!
 //! # Files (into `--out DIR`)
-//! A finished shard writes [`MANIFEST`] (the options, its share, its units,
-//! its totals and the data file's size and CRC-32), [`DATA`] (every tuning
+//! A finished shard writes `shard.json` (the options, its share, its units,
+//! its totals and the data file's size and CRC-32), `shard.bin` (every tuning
 //! result and run outcome, exactly) and `compare.mcap` (its own runs'
 //! channels, with the metadata `config` of its configurations and `shard`).
 //! A shard stopped by a signal writes only its log (as
@@ -26,16 +26,15 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use motorskill_estimators::learn::{MethodKind, MethodParams, StepKind};
-use motorskill_io::output::write_atomic;
 use motorskill_log::IterationRecord;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use super::{Plan, Summary, choose, evaluate, log};
 use crate::runs::{CompareOptions, Config, Outcome, Progress};
-use crate::shard::{DATA, FORMAT, MANIFEST, Shard, check_count};
+use crate::shard::{Manifest, Shard, check_count, write_shard};
 use crate::tuning::{Tuned, arms_of, batch_grid, first_points, tune};
 
 /// One work unit of a comparison.
@@ -229,26 +228,15 @@ pub(crate) fn run_share(
                 .map(|(&(i, s), o)| RunData::of(i, s, o))
                 .collect(),
         };
-        let bytes = postcard::to_stdvec(&data).context("cannot encode the shard's results")?;
-        let manifest = Manifest {
-            format: FORMAT.to_string(),
-            command: "compare".to_string(),
-            version: env!("CARGO_PKG_VERSION").to_string(),
-            shard: share.shard,
-            options: opts.clone(),
-            units: names.clone(),
-            tune_rollouts,
-            eval_rollouts,
+        let manifest = Manifest::new(
+            "compare",
+            share.shard,
+            opts,
+            names.clone(),
+            json!({ "tune_rollouts": tune_rollouts, "eval_rollouts": eval_rollouts }),
             elapsed_s,
-            data_bytes: bytes.len() as u64,
-            data_crc32: crc32fast::hash(&bytes),
-        };
-        let data_path = staging.join(DATA);
-        write_atomic(&data_path, &bytes)?;
-        let manifest_path = staging.join(MANIFEST);
-        let text = serde_json::to_string_pretty(&manifest)? + "\n";
-        write_atomic(&manifest_path, text.as_bytes())?;
-        files.extend([data_path, manifest_path]);
+        )?;
+        files.extend(write_shard(staging, manifest, &data)?);
     }
     let mut md = format!(
         "shard {} of the comparison: {} of its work units; join the shards with `motorskill merge`\n\n| unit | runs | median final gap |\n|---|---|---|\n",
@@ -283,36 +271,7 @@ pub(crate) fn run_share(
     ))
 }
 
-/// The manifest of a finished shard ([`MANIFEST`]).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(super) struct Manifest {
-    /// [`FORMAT`].
-    pub(super) format: String,
-    /// The sharded command.
-    pub(super) command: String,
-    /// The motorskill version that wrote it.
-    pub(super) version: String,
-    /// Its share.
-    pub(super) shard: Shard,
-    /// The options of the sweep (its `--out`, `--threads` and `--shard` are
-    /// its own; the rest is the sweep's).
-    pub(super) options: CompareOptions,
-    /// Its units' names, in order.
-    pub(super) units: Vec<String>,
-    /// Rollouts of its tuning runs.
-    pub(super) tune_rollouts: u64,
-    /// Rollouts of its evaluation runs.
-    pub(super) eval_rollouts: u64,
-    /// Its wall-clock time, s.
-    pub(super) elapsed_s: f64,
-    /// Size of [`DATA`].
-    pub(super) data_bytes: u64,
-    /// CRC-32 of [`DATA`].
-    pub(super) data_crc32: u32,
-}
-
-/// The exact results of a shard ([`DATA`]).
+/// The exact results of a shard (`shard.bin`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub(super) struct ShardData {
     /// The grid search of each of its configurations (with tuning).
