@@ -1,9 +1,9 @@
 //! `motorskill merge`: the shards of one comparison (`compare --shard K/N`,
-//! see [`shard`](super::shard)) joined into the outputs of the unsharded
+//! see the `shard` module) joined into the outputs of the unsharded
 //! `compare`: the same `results.csv`, `results.md`, `tuning.rs` and figures,
 //! byte for byte, and one `compare.mcap` with every run's channels once, in
 //! log-time order. The outputs are written by the code that writes them
-//! for the unsharded comparison ([`write_outputs`](super::write_outputs)),
+//! for the unsharded comparison (`write_outputs`),
 //! from the exact results the shards kept.
 //!
 //! Before anything is written the merge checks that its shards are one
@@ -18,8 +18,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 
+use super::phases::{Evaluation, Results, Staged, choose, jobs_of, stage, write_outputs};
+use super::plan::{Plan, prepare};
 use super::shard::{ShardData, Unit, shares};
-use super::{Evaluation, Plan, Results, Staged, choose, jobs_of, prepare, stage, write_outputs};
 use crate::runs::{CompareOptions, Outcome, Progress};
 use crate::shard::{ShardDir, check_out, check_set, read_data, read_manifest};
 use crate::tuning::Tuned;

@@ -74,15 +74,6 @@ fn validate(opts: &CompareOptions) -> Result<()> {
     Ok(())
 }
 
-/// Checks that the comparison `opts` can be split into `count` shards
-/// (its options valid, at least one work unit per shard), as each shard
-/// and the merge will check it.
-pub fn check_shards(opts: &CompareOptions, count: usize) -> Result<()> {
-    let plan = prepare(opts)?;
-    super::shard::Share::of(opts, &plan, crate::shard::Shard { index: 0, count })?;
-    Ok(())
-}
-
 /// What a comparison is made of, checked before any work or output: the
 /// configurations in their fixed order, the benchmark task of every
 /// (policy, task) pair and the tuning budget.

@@ -1,5 +1,5 @@
 //! `compare --shard K/N`: one share of a comparison's work units, run in
-//! its own process, and the files it leaves for [`merge`](super::merge).
+//! its own process, and the files it leaves for `motorskill merge`.
 //!
 //! # Work units
 //! With tuning (`--tune-seeds` > 0) a unit is one configuration: its grid
@@ -32,10 +32,21 @@ use motorskill_log::IterationRecord;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::{Plan, Summary, choose, evaluate, log};
+use super::log;
+use super::phases::{Summary, choose, evaluate};
+use super::plan::{Plan, prepare};
 use crate::runs::{CompareOptions, Config, Outcome, Progress};
 use crate::shard::{Manifest, Shard, check_count, write_shard};
 use crate::tuning::{Tuned, arms_of, batch_grid, first_points, tune};
+
+/// Checks that the comparison `opts` can be split into `count` shards
+/// (its options valid, at least one work unit per shard), as each shard
+/// and the merge will check it.
+pub fn check_shards(opts: &CompareOptions, count: usize) -> Result<()> {
+    let plan = prepare(opts)?;
+    Share::of(opts, &plan, Shard { index: 0, count })?;
+    Ok(())
+}
 
 /// One work unit of a comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
