@@ -36,6 +36,9 @@ pub struct SlurmScript {
     pub partition: Option<String>,
     /// Account (`--account`), if any.
     pub account: Option<String>,
+    /// Further `sbatch` options for every job (e.g. `--mem=4G`,
+    /// `--qos=long`), each one word starting with `--`.
+    pub extra: Vec<String>,
 }
 
 /// `text` as one word of a POSIX shell: unchanged if it holds only
@@ -81,6 +84,7 @@ impl SlurmScript {
         if let Some(t) = &self.time {
             v.push(format!("--time={}", shell_word(t)));
         }
+        v.extend(self.extra.iter().map(|o| shell_word(o)));
         v
     }
 
@@ -194,6 +198,7 @@ mod tests {
             time: Some("01:00:00".into()),
             partition: None,
             account: None,
+            extra: vec!["--mem=4G".into()],
         }
     }
 
@@ -211,6 +216,7 @@ mod tests {
         assert!(s.starts_with("#!/bin/bash\n"));
         assert!(s.contains("#SBATCH --array=0-3\n"));
         assert!(s.contains("#SBATCH --time=01:00:00\n"));
+        assert!(s.contains("#SBATCH --mem=4G\n"));
         assert!(s.contains("--dependency=\"afterok:${SLURM_ARRAY_JOB_ID}\""));
         assert!(s.contains(
             "exec '/opt/motor skill/motorskill' compare --seeds 3 --threads \"${SLURM_CPUS_PER_TASK:-2}\" --shard \"$k/4\" --out /scratch/sweep/shard-\"$k\""

@@ -38,6 +38,10 @@ pub struct SlurmArgs {
     /// Account (sbatch --account).
     #[arg(long)]
     pub account: Option<String>,
+    /// A further sbatch option for every job, as one word (repeatable):
+    /// --sbatch-option=--mem=4G --sbatch-option=--qos=long.
+    #[arg(long, value_name = "OPTION", allow_hyphen_values = true)]
+    pub sbatch_option: Vec<String>,
     /// Job name [default: motorskill-COMMAND].
     #[arg(long)]
     pub job_name: Option<String>,
@@ -84,6 +88,13 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
             bail!("invalid --{flag} {v:?}: must be non-empty, on one line");
         }
     }
+    for o in &args.sbatch_option {
+        if !o.starts_with("--") || o.len() < 3 || o.chars().any(|c| c.is_control() || c == ' ') {
+            bail!(
+                "invalid --sbatch-option {o:?}: one sbatch option such as --mem=4G, without spaces"
+            );
+        }
+    }
     let out = std::path::absolute(&args.out)
         .with_context(|| format!("invalid --out {}", args.out.display()))?;
     // The options parsed and checked as a shard will parse and check them.
@@ -127,6 +138,7 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
         time: args.time.clone(),
         partition: args.partition.clone(),
         account: args.account.clone(),
+        extra: args.sbatch_option.clone(),
     };
     motorskill_io::stdio::out(&script.render())?;
     Ok(())
