@@ -247,6 +247,23 @@ fn merge_refuses_a_set_that_is_not_one_whole_sweep() {
         ],
         "does not match its manifest's CRC-32",
     );
+    // A device in place of the data is read no further than the manifest says.
+    let device = dir.path().join("device");
+    std::fs::create_dir(&device).unwrap();
+    std::fs::copy(parts[2].join("shard.json"), device.join("shard.json")).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", device.join("shard.bin")).unwrap();
+    fails_with(
+        &[
+            "merge",
+            p[0],
+            p[1],
+            device.to_str().unwrap(),
+            p[3],
+            "--out",
+            o,
+        ],
+        "is damaged",
+    );
     // Into a shard's own folder.
     fails_with(
         &["merge", p[0], p[1], p[2], p[3], "--out", p[0]],

@@ -333,7 +333,14 @@ pub fn read_data<T: DeserializeOwned>(r: &ShardDir) -> Result<T> {
     if !path.exists() {
         return Err(damaged("is missing"));
     }
-    let bytes = read_limited(&path, MAX_DATA_BYTES, "shard data")?;
+    // Never more than the manifest says (a device or a FIFO in its place
+    // is read only that far).
+    let bytes = read_limited(
+        &path,
+        r.manifest.data_bytes.min(MAX_DATA_BYTES),
+        "shard data",
+    )
+    .map_err(|e| damaged(&format!("cannot be read as its manifest says ({e})")))?;
     if bytes.len() as u64 != r.manifest.data_bytes {
         return Err(damaged(&format!(
             "has {} bytes, its manifest says {}",
