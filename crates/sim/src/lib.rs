@@ -19,8 +19,10 @@
 pub mod accuracy;
 pub mod benchmark;
 pub mod benchmark_task;
+pub mod chain;
 pub mod conditioning;
 pub mod results;
+pub mod skill_task;
 #[cfg(feature = "tball")]
 pub mod tball;
 #[cfg(feature = "tball")]
