@@ -17,7 +17,7 @@ use motorskill_io::stdio::{self, CLOSED_STDOUT_EXIT, StdoutError};
 use motorskill_io::util::cut_long;
 
 use motorskill_cli::commands::{
-    accuracy, compare, estimate, learn, merge, optimum, plot, rollout, slurm, tball,
+    accuracy, compare, estimate, learn, merge, optimum, plot, rollout, skill, slurm, tball,
 };
 
 /// Reinforcement learning of motor primitives with policy gradients
@@ -43,6 +43,8 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Imitate a swing, then learn to hit a ball off a tee with the 7-DOF arm (Section 5.2).
     Tball(tball::TballArgs),
+    /// Learn a skill on your own robot from a task file: any URDF chain, a demonstration, objectives (docs/skill.md).
+    Skill(skill::SkillArgs),
     /// Print the exact optimum θ* of a benchmark (docs/definition.md §2.4).
     Optimum(optimum::OptimumArgs),
     /// Run one rollout and write its trajectory as CSV.
@@ -66,6 +68,7 @@ fn main() -> ExitCode {
         Command::Slurm(args) => slurm::run(&args),
         Command::Plot(args) => plot::run(&args),
         Command::Tball(args) => tball::run(&args),
+        Command::Skill(args) => skill::run(&args),
         Command::Optimum(args) => optimum::run(&args),
         Command::Rollout(args) => rollout::run(&args),
         Command::Estimate(args) => estimate::run(&args),

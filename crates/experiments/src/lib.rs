@@ -20,6 +20,7 @@ pub mod observers;
 pub mod runs;
 pub mod settings;
 pub mod shard;
+pub mod skill;
 pub mod slurm;
 pub mod table;
 pub mod tball;

@@ -39,8 +39,21 @@ pub fn run(args: &MergeArgs) -> Result<()> {
             ));
             Ok(())
         }
+        "skill" => {
+            let m = motorskill_experiments::skill::output::merge(&read, &args.out)?;
+            if m.json {
+                motorskill_io::stdio::outln(&m.summary.to_string())?;
+            }
+            motorskill_io::stdio::err(&format!(
+                "merge: {} shards, {} seeds of skill into {}",
+                read.len(),
+                m.seeds,
+                args.out.display()
+            ));
+            Ok(())
+        }
         other => bail!(
-            "shard {} is a shard of `{other}`: merge joins shards of compare and tball",
+            "shard {} is a shard of `{other}`: merge joins shards of compare, tball and skill",
             read[0].dir.display()
         ),
     }

@@ -11,5 +11,6 @@ pub mod merge;
 pub mod optimum;
 pub mod plot;
 pub mod rollout;
+pub mod skill;
 pub mod slurm;
 pub mod tball;

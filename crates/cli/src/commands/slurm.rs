@@ -14,6 +14,7 @@ use motorskill_experiments::slurm::SlurmScript;
 use motorskill_experiments::tball_shard::seeds_of;
 use motorskill_io::limits::check_count;
 
+use super::skill::SkillArgs;
 use super::tball::TballArgs;
 
 /// Arguments of `motorskill slurm`.
@@ -63,8 +64,8 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
         .command
         .split_first()
         .context("missing command after --")?;
-    if name != "compare" && name != "tball" {
-        bail!("cannot shard `{name}`: motorskill slurm runs shards of compare and tball");
+    if name != "compare" && name != "tball" && name != "skill" {
+        bail!("cannot shard `{name}`: motorskill slurm runs shards of compare, tball and skill");
     }
     // A shard's own options: the script sets them, or (a log) every task
     // would write the same file.
@@ -110,6 +111,24 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
         let matches = cmd.try_get_matches_from(&words).map_err(invalid)?;
         let opts = CompareOptions::from_arg_matches(&matches).map_err(invalid)?;
         compare::check_shards(&opts, args.shards as usize)?;
+    } else if name == "skill" {
+        let cmd = SkillArgs::augment_args(clap::Command::new("skill").no_binary_name(true));
+        let matches = cmd.try_get_matches_from(&words).map_err(invalid)?;
+        let opts = SkillArgs::from_arg_matches(&matches).map_err(invalid)?;
+        let skill = motorskill_experiments::skill::run::Skill::load(
+            &opts.task,
+            &motorskill_experiments::skill::run::Overrides {
+                method: opts.method,
+                rollouts: opts.rollouts,
+                seed: opts.seed,
+                seeds: opts.seeds,
+            },
+        )?;
+        let shard = Shard {
+            index: 0,
+            count: args.shards as usize,
+        };
+        motorskill_experiments::skill::output::seeds_of(shard, &skill)?;
     } else {
         let cmd = TballArgs::augment_args(clap::Command::new("tball").no_binary_name(true));
         let matches = cmd.try_get_matches_from(&words).map_err(invalid)?;

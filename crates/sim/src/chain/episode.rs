@@ -177,10 +177,11 @@ impl ChainSim {
                     a[j] = ak + kp * (qdes - q[j]) + kd * (vdes - qd[j]);
                 }
                 for i in 0..n {
-                    let mut v = bias[i];
-                    for j in 0..n {
-                        v += dynamics.mass[(i, j)] * a[j];
-                    }
+                    let v = bias[i]
+                        + a.iter()
+                            .enumerate()
+                            .map(|(j, aj)| dynamics.mass[(i, j)] * aj)
+                            .sum::<f64>();
                     let e = chain.joints[i].effort;
                     ep.effort_demand = ep.effort_demand.max(v.abs() / e);
                     tau[i] = v.clamp(-e, e);

@@ -124,6 +124,9 @@ pub struct Chain {
     /// Links of the URDF not simulated (above the base, or below joints that could not be
     /// held: none today), for the summary.
     pub unused_links: Vec<String>,
+    /// The collision meshes (`<mesh filename>`) of the simulated links, as the URDF names
+    /// them: the dynamics need none (inertials are enough), a contact task would.
+    pub collision_meshes: Vec<String>,
 }
 
 /// The pose of a URDF `<origin>`: URDF rpy is R = Rz(yaw) Ry(pitch) Rx(roll), which is
@@ -488,10 +491,10 @@ impl Chain {
             }
             let k = joints.len();
             links.push((child.name.clone(), k, pose));
-            if k > 0 {
-                if let Some(i) = link_inertial(child)? {
-                    body = body.join(&i, &pose);
-                }
+            if k > 0
+                && let Some(i) = link_inertial(child)?
+            {
+                body = body.join(&i, &pose);
             }
             let mut held = (Inertial::zero(), Vec::new());
             tree.held(&child.name, &on_path, pose, &mut held, 0)?;
@@ -524,7 +527,18 @@ impl Chain {
             .map(|l| l.name.clone())
             .filter(|l| !known.contains(&l.as_str()))
             .collect();
+        let collision_meshes = robot
+            .links
+            .iter()
+            .filter(|l| known.contains(&l.name.as_str()))
+            .flat_map(|l| l.collision.iter())
+            .filter_map(|c| match &c.geometry {
+                urdf_rs::Geometry::Mesh { filename, .. } => Some(filename.clone()),
+                _ => None,
+            })
+            .collect();
         Ok(Chain {
+            collision_meshes,
             base: base.to_string(),
             tool: tool.to_string(),
             joints,

@@ -1,0 +1,453 @@
+//! The skill of a task file, built and checked ([`Skill::load`]), learned seed by seed
+//! ([`Skill::learn_seed`]) and reported ([`Skill::summary`], [`trajectory_csv`]).
+
+use std::fmt::Write as _;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use motorskill_estimators::learn::{
+    IterationInfo, LearnConfig, Method, MethodKind, MethodParams, Observer, Problem, Space, learn,
+};
+use motorskill_sim::chain::{Chain, ChainSim, ChainSimConfig, Motion};
+use motorskill_sim::skill_task::{Objective, SkillOutcome, SkillPolicy, SkillTask};
+use nalgebra::Vector3;
+use serde_json::{Value, json};
+
+use super::task::{ObjectiveSpec, TaskFile, TaskFileError};
+use crate::observers::{InterruptObserver, ProgressObserver};
+use crate::tball_methods::{MethodFlags, build, resolve};
+
+/// Largest URDF a task may name (bytes).
+pub const MAX_URDF_BYTES: u64 = 64 << 20;
+
+/// σ0 of the methods that explore in parameter space when the task file gives none, in
+/// the scaled coordinates of [`Skill::make_method`] (rad/s² RMS of the accelerations a
+/// unit perturbation causes; goals 0.1 rad per unit). The T-ball's 2 wanders on a reach:
+/// over 5 seeds × 500 rollouts of pibb on tasks/panda_reach.toml and tasks/ur5_reach.toml
+/// the median final errors were 6.0 and 12.4 mm at σ0 = 2, 4.4 and 4.9 mm at 1, 2.5 and
+/// 1.3 mm at 0.5, 1.7 and 1.9 mm at 0.25 (2026-12-24, `crates/experiments/tests/skill_reach.rs`).
+pub const DEFAULT_PARAMETER_SIGMA: f64 = 0.5;
+
+/// What the command line overrides in the task file's `[learn]`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overrides {
+    /// `--method`.
+    pub method: Option<MethodKind>,
+    /// `--rollouts`.
+    pub rollouts: Option<u64>,
+    /// `--seed`.
+    pub seed: Option<u64>,
+    /// `--seeds`.
+    pub seeds: Option<u64>,
+}
+
+/// A task file made ready to learn: the chain, the demonstration, the DMPs and the
+/// method's settings.
+#[derive(Debug)]
+pub struct Skill {
+    /// The task file.
+    pub file: TaskFile,
+    /// The URDF's text (attached to the log).
+    pub urdf: String,
+    /// The task of the learning loop.
+    pub task: SkillTask,
+    /// The method's settings (the task file's, over the T-ball table's defaults).
+    pub method: MethodParams,
+    /// Rollouts per seed.
+    pub rollouts: u64,
+    /// The seeds, in order.
+    pub seeds: Vec<u64>,
+    /// Collision meshes the URDF names on simulated links, unused (no contact here).
+    pub unused_meshes: Vec<String>,
+}
+
+/// One seed's learning run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SeedResult {
+    /// The seed.
+    pub seed: u64,
+    /// The final θ.
+    pub theta: Vec<f64>,
+    /// Rollouts used.
+    pub rollouts: u64,
+    /// Updates made.
+    pub iterations: u64,
+    /// Whether a signal stopped it.
+    pub stopped: bool,
+    /// (rollouts, noise-free return) at every update.
+    pub curve: Vec<(u64, f64)>,
+}
+
+fn io_error(file: &TaskFile, key: &str, path: &Path, e: impl std::fmt::Display) -> TaskFileError {
+    file.error_at(key, format!("{}: {e}", path.display()))
+}
+
+/// Reads a regular file of at most `max` bytes as UTF-8 text.
+fn read_bounded(path: &Path, max: u64) -> Result<String, String> {
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    if meta.len() > max {
+        return Err(format!("{} bytes, above the limit of {max}", meta.len()));
+    }
+    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    String::from_utf8(bytes).map_err(|_| "not UTF-8 text".into())
+}
+
+impl Skill {
+    /// Reads the task file and everything it names, and checks them against each other:
+    /// the chain base → tool, the demonstration's joints, the objectives' times and
+    /// targets, the method. Every problem is one line naming the file and the key or line.
+    pub fn load(path: &Path, overrides: &Overrides) -> Result<Self, TaskFileError> {
+        let file = TaskFile::load(path)?;
+        let robot = &file.robot;
+        let urdf = read_bounded(&robot.urdf, MAX_URDF_BYTES)
+            .map_err(|e| io_error(&file, "robot.urdf", &robot.urdf, e))?;
+        let chain =
+            Chain::from_urdf_str(&urdf, robot.base.as_deref(), &robot.tool).map_err(|e| {
+                let key = match &e {
+                    motorskill_sim::chain::ChainError::UnknownLink { role: "base", .. } => {
+                        "robot.base"
+                    }
+                    motorskill_sim::chain::ChainError::UnknownLink { .. }
+                    | motorskill_sim::chain::ChainError::NotBelow { .. } => "robot.tool",
+                    _ => "robot.urdf",
+                };
+                io_error(&file, key, &robot.urdf, e)
+            })?;
+        let names = chain.joint_names();
+        let demo = file.demonstration(&names)?;
+        let sim_cfg = &file.sim;
+        let duration = match sim_cfg.duration {
+            Some(d) if d + 1e-9 < demo.length() => {
+                return Err(file.error_at(
+                    "sim.duration",
+                    format!(
+                        "{d} s is shorter than the demonstration's {} s",
+                        demo.length()
+                    ),
+                ));
+            }
+            d => d,
+        };
+        let resampled = demo.resample(sim_cfg.policy_dt, duration);
+        let steps = resampled.q.len();
+        let end_time = (steps - 1) as f64 * sim_cfg.policy_dt;
+        for (j, joint) in chain.joints.iter().enumerate() {
+            let q0 = resampled.q[0][j];
+            if q0 < joint.lower || q0 > joint.upper {
+                return Err(file.error_at(
+                    "demo",
+                    format!(
+                        "the demonstration starts joint `{}` at {q0}, outside its URDF limits [{}, {}]",
+                        joint.name, joint.lower, joint.upper
+                    ),
+                ));
+            }
+        }
+        let tool_point = Vector3::from(robot.tool_point);
+        let (origin, bound) = chain.reach_bound(&tool_point);
+        let mut objectives = Vec::new();
+        for (i, o) in file.objectives.iter().enumerate() {
+            let key = format!("objective[{i}]");
+            let step_of = |at: Option<f64>| -> Result<usize, TaskFileError> {
+                match at {
+                    None => Ok(steps - 1),
+                    Some(t) if t <= end_time + 1e-9 => {
+                        Ok(((t / sim_cfg.policy_dt).round() as usize).min(steps - 1))
+                    }
+                    Some(t) => Err(file.error_at(
+                        &format!("{key}.at"),
+                        format!("{t} s is after the motion's end at {end_time} s"),
+                    )),
+                }
+            };
+            let check_target = |target: &[f64; 3]| -> Result<Vector3<f64>, TaskFileError> {
+                let t = Vector3::from(*target);
+                let d = (t - origin).norm();
+                if d > bound {
+                    return Err(file.error_at(
+                        &format!("{key}.target"),
+                        format!("out of reach: {d:.3} m from the first joint, the chain reaches at most {bound:.3} m"),
+                    ));
+                }
+                Ok(t)
+            };
+            objectives.push(match o {
+                ObjectiveSpec::Reach { target, at, tolerance, weight } => Objective::Reach {
+                    target: check_target(target)?,
+                    step: step_of(*at)?,
+                    tolerance: *tolerance,
+                    weight: *weight,
+                },
+                ObjectiveSpec::Via { target, at, tolerance, weight } => Objective::Via {
+                    target: check_target(target)?,
+                    step: step_of(Some(*at))?,
+                    tolerance: *tolerance,
+                    weight: *weight,
+                },
+                ObjectiveSpec::Acceleration { weight } => Objective::Acceleration { weight: *weight },
+                ObjectiveSpec::Effort { weight } => Objective::Effort { weight: *weight },
+                ObjectiveSpec::Jerk { weight } => Objective::Jerk { weight: *weight },
+                ObjectiveSpec::Hit { .. } => {
+                    return Err(file.error_at(
+                        &format!("{key}.kind"),
+                        "`hit` is not available in this version of the skill runner (no contact simulation yet; docs/skill.md)",
+                    ));
+                }
+            });
+        }
+        let config = ChainSimConfig {
+            policy_dt: sim_cfg.policy_dt,
+            substeps: sim_cfg.substeps(),
+            gravity: sim_cfg.gravity,
+            omega: sim_cfg.omega,
+            zeta: sim_cfg.zeta,
+            damping: sim_cfg.damping,
+        };
+        let unused_meshes = chain.collision_meshes.clone();
+        let sim = ChainSim::new(chain, config).map_err(|e| file.error_at("sim", e.to_string()))?;
+        let motion = Motion {
+            q: resampled.q,
+            qd: resampled.qd,
+            qdd: resampled.qdd,
+        };
+        let learn_goals = file.learn_goals();
+        let task = SkillTask::new(
+            sim,
+            &motion,
+            tool_point,
+            objectives,
+            file.learn.basis,
+            learn_goals,
+        )
+        .map_err(|e| file.error_at("demo", e.to_string()))?;
+        let kind = overrides.method.unwrap_or(file.learn.method);
+        let sigma = file.learn.sigma.or_else(|| {
+            (kind.info().space == Space::Parameters).then_some(DEFAULT_PARAMETER_SIGMA)
+        });
+        let method = resolve(&MethodFlags {
+            method: Some(kind),
+            sigma,
+            ..MethodFlags::default()
+        })
+        .map_err(|e| file.error_at("learn.method", format!("{e:#}")))?;
+        if learn_goals && method.info().space != Space::Parameters {
+            return Err(file.error_at(
+                "learn.goals",
+                format!(
+                    "{kind} explores the actions, which do not inform the goals: set `goals = false` or take a method that explores the parameters (pibb, cmaes, ...)"
+                ),
+            ));
+        }
+        let rollouts = overrides.rollouts.unwrap_or(file.learn.rollouts);
+        let seeds = overrides.seeds.unwrap_or(file.learn.seeds);
+        let first = overrides.seed.unwrap_or(file.learn.seed);
+        if first.checked_add(seeds).is_none() {
+            return Err(file.error_at(
+                "learn.seed",
+                format!("{first} + {seeds} seeds passes the largest seed"),
+            ));
+        }
+        let skill = Self {
+            urdf,
+            task,
+            method,
+            rollouts,
+            seeds: (first..first + seeds).collect(),
+            unused_meshes,
+            file,
+        };
+        skill
+            .make_method()?
+            .check(&Problem {
+                num_params: motorskill_estimators::learn::Task::num_params(&skill.task),
+                num_steps: motorskill_estimators::learn::Task::num_steps(&skill.task),
+                blocks: Some(&skill.blocks()),
+            })
+            .map_err(|e| skill.file.error_at("learn.method", e.to_string()))?;
+        if let Some(batch) = skill.method.batch
+            && rollouts < batch as u64
+        {
+            return Err(skill.file.error_at(
+                "learn.rollouts",
+                format!("{rollouts} rollouts do not cover one update of {batch}"),
+            ));
+        }
+        Ok(skill)
+    }
+
+    fn blocks(&self) -> Vec<usize> {
+        let n = self.task.sim().chain().dof();
+        if self.task.learns_goals() {
+            vec![motorskill_estimators::learn::Task::num_params(&self.task)]
+        } else {
+            vec![self.task.basis(); n]
+        }
+    }
+
+    /// A fresh method of the settings (the parameter-space methods in scaled
+    /// coordinates: weights by their RMS effect on the accelerations, goals by 0.1 rad).
+    pub fn make_method(&self) -> Result<Box<dyn Method>, TaskFileError> {
+        let scales = self.task.param_scales(&self.task.weight_scales());
+        build(&self.method, &self.blocks(), &scales)
+            .map_err(|e| self.file.error_at("learn.method", format!("{e:#}")))
+    }
+
+    /// Learns from the imitation with `seed`, observers attached (the log's), stopping
+    /// at a signal.
+    pub fn learn_seed(
+        &self,
+        seed: u64,
+        extra: &mut [&mut dyn Observer],
+        interrupt: &Arc<AtomicBool>,
+    ) -> anyhow::Result<SeedResult> {
+        let mut method = self.make_method()?;
+        let config = LearnConfig::default()
+            .budget(self.rollouts as usize)
+            .seed(seed);
+        let mut progress = ProgressObserver::new(self.rollouts, &format!("skill seed {seed}"));
+        let mut stop = InterruptObserver(Arc::clone(interrupt));
+        let mut curve = Vec::new();
+        let mut record = |info: &IterationInfo<'_>| {
+            curve.push((info.rollouts, info.noise_free_return));
+            ControlFlow::Continue(())
+        };
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut progress, &mut stop, &mut record];
+        for o in extra.iter_mut() {
+            observers.push(&mut **o);
+        }
+        let r = learn(&self.task, method.as_mut(), &config, &mut observers)?;
+        drop(observers);
+        progress.finish();
+        Ok(SeedResult {
+            seed,
+            theta: r.theta,
+            rollouts: r.rollouts,
+            iterations: r.iterations,
+            stopped: r.stopped,
+            curve,
+        })
+    }
+
+    /// The noise-free motion of θ, simulated and scored.
+    pub fn outcome(&self, theta: &[f64]) -> anyhow::Result<SkillOutcome> {
+        Ok(self.task.swing(theta)?)
+    }
+
+    /// The JSON of one outcome: every objective's value in its unit, the limits' ratios.
+    pub fn outcome_json(&self, o: &SkillOutcome) -> Value {
+        let objectives: Vec<Value> = self
+            .task
+            .objectives()
+            .iter()
+            .zip(&o.values)
+            .map(|(obj, v)| json!({ "kind": obj.kind(), "weight": obj.weight(), obj.unit(): v }))
+            .collect();
+        json!({
+            "objectives": objectives,
+            "return": o.ret,
+            "speed_ratio": o.episode.speed_ratio,
+            "effort_ratio": o.episode.effort_ratio,
+            "effort_demand_ratio": o.episode.effort_demand,
+            "speed_clamped_steps": o.episode.speed_clamps,
+            "stopped_steps": o.episode.stop_steps,
+            "diverged_at_s": o.episode.diverged_at,
+        })
+    }
+
+    /// The summary of a run: the task, the imitation, each seed's final motion, and over
+    /// the seeds the median of each objective's value.
+    pub fn summary(
+        &self,
+        results: &[(SeedResult, SkillOutcome)],
+        imitation: &SkillOutcome,
+        elapsed: f64,
+    ) -> Value {
+        let chain = self.task.sim().chain();
+        let seeds: Vec<Value> = results
+            .iter()
+            .map(|(r, o)| {
+                json!({
+                    "seed": r.seed, "rollouts": r.rollouts, "iterations": r.iterations,
+                    "interrupted": r.stopped, "final": self.outcome_json(o),
+                })
+            })
+            .collect();
+        let medians: Vec<Value> = self
+            .task
+            .objectives()
+            .iter()
+            .enumerate()
+            .map(|(i, obj)| {
+                let mut v: Vec<f64> = results.iter().map(|(_, o)| o.values[i]).collect();
+                v.sort_by(f64::total_cmp);
+                json!({ "kind": obj.kind(), obj.unit(): motorskill_sim::results::quantile(&v, 0.5) })
+            })
+            .collect();
+        json!({
+            "command": "skill",
+            "task": self.file.path.display().to_string(),
+            "robot": {
+                "urdf": self.file.robot.urdf.display().to_string(),
+                "base": chain.base, "tool": chain.tool, "joints": chain.joint_names(),
+                "unused": { "links": chain.unused_links, "collision_meshes": self.unused_meshes },
+            },
+            "method": self.method.method.name(),
+            "learn_goals": self.task.learns_goals(),
+            "rollouts": self.rollouts,
+            "imitation": self.outcome_json(imitation),
+            "final": results.first().map(|(_, o)| self.outcome_json(o)),
+            "median": medians,
+            "seeds": seeds,
+            "elapsed_s": elapsed,
+        })
+    }
+
+    /// The policy of θ, for `policy.json`.
+    pub fn policy(&self, theta: &[f64]) -> SkillPolicy {
+        self.task.policy(theta)
+    }
+
+    /// θ of a `policy.json`, checked against the task.
+    pub fn replay_theta(&self, path: &Path) -> Result<Vec<f64>, TaskFileError> {
+        let text = read_bounded(path, MAX_URDF_BYTES)
+            .map_err(|e| TaskFileError::new(path, None, None, e))?;
+        let policy: SkillPolicy = serde_json::from_str(&text)
+            .map_err(|e| TaskFileError::new(path, Some(e.line()), None, e.to_string()))?;
+        self.task.theta_of(&policy).map_err(|e| {
+            TaskFileError::new(path, None, None, format!("not a policy of this task: {e}"))
+        })
+    }
+}
+
+/// `trajectory.csv` of an outcome: `t` then the controlled joints' URDF names, one row per
+/// policy step of the simulated (noise-free) motion.
+pub fn trajectory_csv(names: &[String], o: &SkillOutcome, dt: f64) -> String {
+    let mut s = String::from("t");
+    for n in names {
+        s.push(',');
+        s.push_str(n);
+    }
+    s.push('\n');
+    for (k, q) in o.episode.q.iter().enumerate() {
+        let _ = write!(s, "{}", k as f64 * dt);
+        for v in q {
+            let _ = write!(s, ",{v}");
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// The files `--out DIR` holds.
+pub fn out_files(dir: &Path) -> [PathBuf; 3] {
+    [
+        dir.join("trajectory.csv"),
+        dir.join("policy.json"),
+        dir.join("summary.json"),
+    ]
+}

@@ -1,0 +1,51 @@
+//! The reach tasks of the two vendored robots (tasks/panda_reach.toml: Franka Panda,
+//! 7-DOF; tasks/ur5_reach.toml: UR5, 6-DOF) at the task files' settings (pibb, 500
+//! rollouts): over 5 seeds the median final tool-point error is at most 1 cm, from a
+//! demonstration whose end misses the target by at least 10 cm, with every joint within
+//! its URDF speed and effort limits.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use motorskill_experiments::skill::run::{Overrides, Skill};
+
+fn reach(name: &str) -> Vec<f64> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tasks")
+        .join(name);
+    let skill = Skill::load(&path, &Overrides::default()).unwrap();
+    assert_eq!(skill.rollouts, 500);
+    let imitation = skill.outcome(skill.task.imitation_theta()).unwrap();
+    assert!(
+        imitation.values[0] >= 0.10,
+        "{name}: the demonstration ends {} m from the target",
+        imitation.values[0]
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut finals: Vec<f64> = (0..5)
+        .map(|seed| {
+            let r = skill.learn_seed(seed, &mut [], &stop).unwrap();
+            assert_eq!(r.rollouts, 500);
+            let o = skill.outcome(&r.theta).unwrap();
+            assert!(o.episode.speed_ratio <= 1.0 && o.episode.effort_ratio <= 1.0);
+            assert!(o.episode.diverged_at.is_none());
+            o.values[0]
+        })
+        .collect();
+    finals.sort_by(f64::total_cmp);
+    eprintln!("{name}: final errors over 5 seeds (m): {finals:?}");
+    finals
+}
+
+#[test]
+fn panda_reaches_within_a_centimetre() {
+    let f = reach("panda_reach.toml");
+    assert!(f[2] <= 0.01, "median {} m", f[2]);
+}
+
+#[test]
+fn ur5_reaches_within_a_centimetre() {
+    let f = reach("ur5_reach.toml");
+    assert!(f[2] <= 0.01, "median {} m", f[2]);
+}
