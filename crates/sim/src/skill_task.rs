@@ -8,7 +8,7 @@
 //! by moving the end posture, not only the shape of the motion.
 //!
 //! The return is `J = −Σ_o w_o · v_o`, each objective's value v_o in its own unit
-//! ([`Objective`]).
+//! ([`Objective`]); a hit's distance enters with +w_o.
 
 use motorskill_estimators::learn::{Extras, Sample, Task, TaskError};
 use motorskill_primitives::PrimitiveError;
@@ -49,6 +49,16 @@ pub enum Objective {
         /// Weight.
         weight: f64,
     },
+    /// A ball on a tee struck by the tool shape: v = the landing distance along the
+    /// direction (`distance_m`, rewarded: it enters J with +w), or with a target the
+    /// landing point's distance from it (`miss_m`, a cost). One per task.
+    #[cfg(feature = "tball")]
+    Hit {
+        /// The ball, the tool shape, how the distance is measured.
+        spec: crate::chain::HitSpec,
+        /// Weight.
+        weight: f64,
+    },
     /// v = Σ_k Σ_j q̈_d,j(k)² dt of the desired motion (`rad2_per_s3`, as Eq. 53's ĉ2 term).
     Acceleration {
         /// Weight.
@@ -74,6 +84,8 @@ impl Objective {
         match self {
             Self::Reach { .. } => "reach",
             Self::Via { .. } => "via",
+            #[cfg(feature = "tball")]
+            Self::Hit { .. } => "hit",
             Self::Acceleration { .. } => "acceleration",
             Self::Effort { .. } => "effort",
             Self::Jerk { .. } => "jerk",
@@ -84,6 +96,14 @@ impl Objective {
     pub fn unit(&self) -> &'static str {
         match self {
             Self::Reach { .. } | Self::Via { .. } => "error_m",
+            #[cfg(feature = "tball")]
+            Self::Hit { spec, .. } => {
+                if spec.target.is_some() {
+                    "miss_m"
+                } else {
+                    "distance_m"
+                }
+            }
             Self::Acceleration { .. } => "rad2_per_s3",
             Self::Effort { .. } => "s",
             Self::Jerk { .. } => "rad2_per_s5",
@@ -98,6 +118,17 @@ impl Objective {
             | Self::Acceleration { weight }
             | Self::Effort { weight }
             | Self::Jerk { weight } => *weight,
+            #[cfg(feature = "tball")]
+            Self::Hit { weight, .. } => *weight,
+        }
+    }
+
+    /// The sign of w·v in J: −1 for a cost, +1 for the hit distance.
+    pub fn sign(&self) -> f64 {
+        match self {
+            #[cfg(feature = "tball")]
+            Self::Hit { spec, .. } if spec.target.is_none() => 1.0,
+            _ => -1.0,
         }
     }
 }
@@ -142,6 +173,9 @@ pub struct SkillOutcome {
     pub values: Vec<f64>,
     /// The return J.
     pub ret: f64,
+    /// What the ball did, in a task with a `hit`.
+    #[cfg(feature = "tball")]
+    pub ball: Option<crate::chain::BallTrack>,
 }
 
 /// A skill: chain simulation, DMPs with their imitation fit, objectives.
@@ -418,6 +452,18 @@ impl SkillTask {
 
     /// Simulates `desired` and scores it.
     pub fn score(&self, desired: Motion) -> SkillOutcome {
+        #[cfg(feature = "tball")]
+        let (episode, ball) = match self.objectives.iter().find_map(|o| match o {
+            Objective::Hit { spec, .. } => Some(spec),
+            _ => None,
+        }) {
+            Some(spec) => {
+                let (e, b) = self.sim.episode_with_ball(&desired, spec);
+                (e, Some(b))
+            }
+            None => (self.sim.episode(&desired), None),
+        };
+        #[cfg(not(feature = "tball"))]
         let episode = self.sim.episode(&desired);
         let chain = self.sim.chain();
         let dt = self.sim.config().policy_dt;
@@ -440,6 +486,10 @@ impl SkillTask {
                     let k = (*step).min(episode.q.len() - 1);
                     let p = chain.tool_point(&episode.q[k], &self.tool_point);
                     ((p - target).norm() - tolerance).max(0.0)
+                }
+                #[cfg(feature = "tball")]
+                Objective::Hit { .. } => {
+                    ball.as_ref().map_or(0.0, |b| b.miss.unwrap_or(b.distance))
                 }
                 Objective::Acceleration { .. } => {
                     desired.qdd.iter().flatten().map(|a| a * a * dt).sum()
@@ -466,17 +516,19 @@ impl SkillTask {
                     .sum(),
             })
             .collect();
-        let ret = -self
+        let ret = self
             .objectives
             .iter()
             .zip(&values)
-            .map(|(o, v)| o.weight() * v)
+            .map(|(o, v)| o.sign() * o.weight() * v)
             .sum::<f64>();
         SkillOutcome {
             desired,
             episode,
             values,
             ret,
+            #[cfg(feature = "tball")]
+            ball,
         }
     }
 

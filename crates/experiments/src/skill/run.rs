@@ -10,12 +10,12 @@ use std::sync::atomic::AtomicBool;
 use motorskill_estimators::learn::{
     IterationInfo, LearnConfig, Method, MethodKind, MethodParams, Observer, Problem, Space, learn,
 };
-use motorskill_sim::chain::{Chain, ChainSim, ChainSimConfig, Motion};
+use motorskill_sim::chain::{Chain, ChainSim, ChainSimConfig, HitSpec, Motion, ToolGeometry};
 use motorskill_sim::skill_task::{Objective, SkillOutcome, SkillPolicy, SkillTask};
 use nalgebra::Vector3;
 use serde_json::{Value, json};
 
-use super::task::{ObjectiveSpec, TaskFile, TaskFileError};
+use super::task::{Geometry, ObjectiveSpec, TaskFile, TaskFileError};
 use crate::observers::{InterruptObserver, ProgressObserver};
 use crate::tball_methods::{MethodFlags, build, resolve};
 
@@ -29,6 +29,11 @@ pub const MAX_URDF_BYTES: u64 = 64 << 20;
 /// the median final errors were 6.0 and 12.4 mm at σ0 = 2, 4.4 and 4.9 mm at 1, 2.5 and
 /// 1.3 mm at 0.5, 1.7 and 1.9 mm at 0.25 (2026-12-24, `crates/experiments/tests/skill_reach.rs`).
 pub const DEFAULT_PARAMETER_SIGMA: f64 = 0.5;
+
+/// Restitution of the ball–tool contact of a `hit` (the T-ball's ball and bat, docs/definition.md §5).
+pub const HIT_RESTITUTION: f64 = 0.55;
+/// Friction of the ball–tool contact of a `hit` (the mean of the T-ball's ball 0.5 and bat 0.4).
+pub const HIT_FRICTION: f64 = 0.45;
 
 /// What the command line overrides in the task file's `[learn]`.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -177,26 +182,81 @@ impl Skill {
                 Ok(t)
             };
             objectives.push(match o {
-                ObjectiveSpec::Reach { target, at, tolerance, weight } => Objective::Reach {
+                ObjectiveSpec::Reach {
+                    target,
+                    at,
+                    tolerance,
+                    weight,
+                } => Objective::Reach {
                     target: check_target(target)?,
                     step: step_of(*at)?,
                     tolerance: *tolerance,
                     weight: *weight,
                 },
-                ObjectiveSpec::Via { target, at, tolerance, weight } => Objective::Via {
+                ObjectiveSpec::Via {
+                    target,
+                    at,
+                    tolerance,
+                    weight,
+                } => Objective::Via {
                     target: check_target(target)?,
                     step: step_of(Some(*at))?,
                     tolerance: *tolerance,
                     weight: *weight,
                 },
-                ObjectiveSpec::Acceleration { weight } => Objective::Acceleration { weight: *weight },
+                ObjectiveSpec::Acceleration { weight } => {
+                    Objective::Acceleration { weight: *weight }
+                }
                 ObjectiveSpec::Effort { weight } => Objective::Effort { weight: *weight },
                 ObjectiveSpec::Jerk { weight } => Objective::Jerk { weight: *weight },
-                ObjectiveSpec::Hit { .. } => {
-                    return Err(file.error_at(
-                        &format!("{key}.kind"),
-                        "`hit` is not available in this version of the skill runner (no contact simulation yet; docs/skill.md)",
-                    ));
+                ObjectiveSpec::Hit {
+                    ball,
+                    ball_radius,
+                    ball_mass,
+                    direction,
+                    target,
+                    weight,
+                } => {
+                    if objectives.iter().any(|o: &Objective| o.kind() == "hit") {
+                        return Err(file.error_at(
+                            &format!("{key}.kind"),
+                            "a task has one ball: at most one `hit`",
+                        ));
+                    }
+                    let Some(shape) = &file.robot.tool_shape else {
+                        return Err(file
+                            .error_at("robot.tool_shape", "`hit` needs the tool's contact shape"));
+                    };
+                    check_target(ball).map_err(|_| {
+                        file.error_at(&format!("{key}.ball"), "out of reach of the chain's tool")
+                    })?;
+                    let geometry = match shape.geometry {
+                        Geometry::Cylinder { radius, length } => {
+                            ToolGeometry::Cylinder { radius, length }
+                        }
+                        Geometry::Box { size } => ToolGeometry::Box { size },
+                        Geometry::Sphere { radius } => ToolGeometry::Sphere { radius },
+                    };
+                    let [x, y, z] = shape.origin;
+                    let [r, p, w] = shape.rpy;
+                    Objective::Hit {
+                        spec: HitSpec {
+                            ball: Vector3::from(*ball),
+                            radius: *ball_radius,
+                            mass: *ball_mass,
+                            restitution: HIT_RESTITUTION,
+                            friction: HIT_FRICTION,
+                            ground_z: 0.0,
+                            direction: Vector3::from(*direction),
+                            target: target.map(Vector3::from),
+                            geometry,
+                            pose: nalgebra::Isometry3::from_parts(
+                                nalgebra::Translation3::new(x, y, z),
+                                nalgebra::UnitQuaternion::from_euler_angles(r, p, w),
+                            ),
+                        },
+                        weight: *weight,
+                    }
                 }
             });
         }
@@ -347,8 +407,16 @@ impl Skill {
             .zip(&o.values)
             .map(|(obj, v)| json!({ "kind": obj.kind(), "weight": obj.weight(), obj.unit(): v }))
             .collect();
+        let ball = o.ball.as_ref().map(|b| {
+            json!({
+                "hit": b.hit, "contact_time_s": b.contact_time, "distance_m": b.distance,
+                "landing": b.landing, "miss_m": b.miss,
+                "release_velocity": b.release.map(|(_, v)| v),
+            })
+        });
         json!({
             "objectives": objectives,
+            "ball": ball,
             "return": o.ret,
             "speed_ratio": o.episode.speed_ratio,
             "effort_ratio": o.episode.effort_ratio,

@@ -285,8 +285,8 @@ mod tests {
             let mut e = [0.0; 3];
             e[k] = 1.0;
             d.inverse(&c, &[0.0; 3], &e, 0.0, &mut tau);
-            for i in 0..3 {
-                assert!((tau[i] - d.mass[(i, k)]).abs() < 1e-12, "M[{i},{k}]");
+            for (i, t) in tau.iter().enumerate() {
+                assert!((t - d.mass[(i, k)]).abs() < 1e-12, "M[{i},{k}]");
             }
         }
     }

@@ -15,9 +15,22 @@
 //! physics integrate `M q̈ = τ − h − d q̇` semi-implicitly (velocity first) in `substeps`
 //! physics steps per policy step.
 
+use nalgebra::{Isometry3, Vector3};
+
 use super::ChainError;
 use super::dynamics::Dynamics;
-use super::model::Chain;
+use super::model::{Chain, JointKind};
+
+/// Something the tool touches during an episode (the ball of a `hit`): stepped after each
+/// physics step with the tool link's new pose, it returns the contact force on the tool
+/// and a point on its line of action, applied to the arm as joint torques Jᵀ F at the
+/// next physics step.
+pub(crate) trait Contact {
+    /// One physics step ending at time `t` with the tool link at `tool`.
+    fn step(&mut self, tool: &Isometry3<f64>, t: f64) -> Option<(Vector3<f64>, Vector3<f64>)>;
+    /// Records the state at a policy step.
+    fn record(&mut self);
+}
 
 /// Settings of a chain episode. `Default` is docs/skill.md's `[sim]` defaults.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -134,6 +147,15 @@ impl ChainSim {
     /// the limits) tracking it. A simulation that diverges stops there
     /// ([`ChainEpisode::diverged_at`]).
     pub fn episode(&self, desired: &Motion) -> ChainEpisode {
+        self.episode_in(desired, None)
+    }
+
+    /// [`ChainSim::episode`] with `contact` stepped beside the arm.
+    pub(crate) fn episode_in(
+        &self,
+        desired: &Motion,
+        mut contact: Option<&mut dyn Contact>,
+    ) -> ChainEpisode {
         let chain = &self.chain;
         let n = chain.dof();
         let steps = desired.q.len();
@@ -154,9 +176,14 @@ impl ChainSim {
             vec![0.0; n],
         );
         let mut ep = ChainEpisode::default();
+        // The contact force on the tool from the last physics step and its point.
+        let mut external: Option<(Vector3<f64>, Vector3<f64>)> = None;
         for k in 0..steps {
             ep.q.push(q.clone());
             ep.qd.push(qd.clone());
+            if let Some(touch) = contact.as_deref_mut() {
+                touch.record();
+            }
             if ep.diverged_at.is_some() {
                 ep.tau.push(vec![0.0; n]);
                 continue;
@@ -187,6 +214,15 @@ impl ChainSim {
                     tau[i] = v.clamp(-e, e);
                     ep.effort_ratio = ep.effort_ratio.max(tau[i].abs() / e);
                     rhs[i] = tau[i] - bias[i] - c.damping * qd[i];
+                    if let Some((point, force)) = external {
+                        let f = &dynamics.frames[i];
+                        rhs[i] += match chain.joints[i].kind {
+                            JointKind::Prismatic => f.axis.dot(&force),
+                            _ => f
+                                .axis
+                                .dot(&(point - f.pose.translation.vector).cross(&force)),
+                        };
+                    }
                 }
                 if dynamics.forward(&rhs, &mut qdd).is_none() {
                     ep.diverged_at = Some(k as f64 * c.policy_dt + t);
@@ -216,6 +252,10 @@ impl ChainSim {
                     ep.diverged_at = Some(k as f64 * c.policy_dt + t + h);
                     (q, qd) = (q0, qd0);
                     break;
+                }
+                if let Some(touch) = contact.as_deref_mut() {
+                    let time = k as f64 * c.policy_dt + t + h;
+                    external = touch.step(&chain.tool_pose(&q), time);
                 }
                 ep.speed_clamps += u64::from(clamped);
                 ep.stop_steps += u64::from(stopped);

@@ -21,10 +21,14 @@
 //! # Ok::<(), motorskill_sim::chain::ChainError>(())
 //! ```
 
+#[cfg(feature = "tball")]
+mod ball;
 mod dynamics;
 mod episode;
 mod model;
 
+#[cfg(feature = "tball")]
+pub use ball::{BallTrack, CONTACT_WINDOW, HitSpec, ToolGeometry};
 pub use dynamics::{BodyFrame, Dynamics};
 pub use episode::{ChainEpisode, ChainSim, ChainSimConfig, Motion};
 pub use model::{Chain, ChainJoint, Inertial, JointKind, MAX_ELEMENTS, urdf_pose};

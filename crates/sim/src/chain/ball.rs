@@ -1,0 +1,334 @@
+//! A ball on a tee struck by a tool shape on the chain's tool link (the `hit` objective,
+//! docs/skill.md): the ball in rapier (f32, CCD), the tool shape a kinematic body that
+//! follows our forward kinematics at every physics step, the contact's reaction fed back
+//! to the arm as joint torques Jᵀ F at the next step.
+//!
+//! The tee holds the ball where the task puts it and gives way at the first touch (the
+//! ball floats there without gravity until the tool touches it; then it falls and flies).
+//! rapier steps only once the tool shape comes within [`CONTACT_WINDOW`] of the ball. The
+//! ball is released when it has been free of contact for two physics steps; from there its
+//! flight is ballistic to the ground (z = `ground_z` of the base frame), and the distance
+//! is its landing point's displacement from the tee along `direction`.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use rapier3d::prelude::*;
+
+/// Distance (m) between the tool shape's bounding sphere and the ball within which rapier
+/// steps.
+pub const CONTACT_WINDOW: f64 = 0.3;
+
+/// The tool's contact shape, in the tool link's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ToolGeometry {
+    /// A cylinder about the shape's z axis.
+    Cylinder {
+        /// Radius (m).
+        radius: f64,
+        /// Length (m).
+        length: f64,
+    },
+    /// A box of these full side lengths (m).
+    Box {
+        /// Sides along x, y, z.
+        size: [f64; 3],
+    },
+    /// A sphere.
+    Sphere {
+        /// Radius (m).
+        radius: f64,
+    },
+}
+
+impl ToolGeometry {
+    fn bounding_radius(&self) -> f64 {
+        match *self {
+            Self::Cylinder { radius, length } => (radius * radius + 0.25 * length * length).sqrt(),
+            Self::Box { size } => {
+                0.5 * (size[0] * size[0] + size[1] * size[1] + size[2] * size[2]).sqrt()
+            }
+            Self::Sphere { radius } => radius,
+        }
+    }
+}
+
+/// A hit: the ball, the tool shape, how the distance is measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HitSpec {
+    /// The ball's centre on the tee (m, base frame).
+    pub ball: Vector3<f64>,
+    /// Ball radius (m).
+    pub radius: f64,
+    /// Ball mass (kg).
+    pub mass: f64,
+    /// Restitution of the ball–tool contact. 0.55 (the T-ball's).
+    pub restitution: f64,
+    /// Friction of the ball–tool contact. 0.45 (the T-ball's ball 0.5 and bat 0.4).
+    pub friction: f64,
+    /// Height of the ground (m, base frame).
+    pub ground_z: f64,
+    /// Horizontal unit direction along which the distance is measured.
+    pub direction: Vector3<f64>,
+    /// Where the ball should land, if the task says (then the objective is the miss).
+    pub target: Option<Vector3<f64>>,
+    /// The tool shape.
+    pub geometry: ToolGeometry,
+    /// Its pose in the tool link's frame.
+    pub pose: Isometry3<f64>,
+}
+
+/// What the ball did in an episode.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BallTrack {
+    /// Ball centre at every policy step (m, base frame).
+    pub positions: Vec<[f64; 3]>,
+    /// Whether the tool touched the ball.
+    pub hit: bool,
+    /// Time (s) of the first touch.
+    pub contact_time: Option<f64>,
+    /// Where and how fast the ball left the tool (position, velocity), if it did.
+    pub release: Option<([f64; 3], [f64; 3])>,
+    /// Where it lands on the ground, if it was hit.
+    pub landing: Option<[f64; 3]>,
+    /// Landing displacement from the tee along the direction (m; 0 if not hit).
+    pub distance: f64,
+    /// Distance of the landing point from the target (m), if the task has one (the tee's
+    /// distance from it if not hit).
+    pub miss: Option<f64>,
+}
+
+fn pose32(p: &Isometry3<f64>) -> Pose {
+    let t = p.translation.vector;
+    let r = p.rotation;
+    Pose::from_parts(
+        Vector::new(t.x as Real, t.y as Real, t.z as Real),
+        Rotation::from_xyzw(r.i as Real, r.j as Real, r.k as Real, r.w as Real).normalize(),
+    )
+}
+
+fn vec64(v: Vector) -> Vector3<f64> {
+    Vector3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
+}
+
+/// The ball's world during one episode.
+pub(crate) struct BallWorld {
+    spec: HitSpec,
+    world: PhysicsWorld,
+    ball: RigidBodyHandle,
+    ball_collider: ColliderHandle,
+    tool: RigidBodyHandle,
+    tool_collider: ColliderHandle,
+    stepping: bool,
+    touched: bool,
+    free_steps: usize,
+    released: bool,
+    h: f64,
+    gravity: f64,
+    /// The track so far.
+    pub track: BallTrack,
+}
+
+impl BallWorld {
+    /// The ball at rest on its tee, the tool shape at `tool` (the tool link's pose).
+    pub fn new(spec: &HitSpec, tool: &Isometry3<f64>, h: f64, gravity: f64) -> Self {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -gravity as Real);
+        world.integration_parameters.dt = h as Real;
+        let b = spec.ball;
+        let ball = world.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(b.x as Real, b.y as Real, b.z as Real))
+                .gravity_scale(0.0)
+                .ccd_enabled(true)
+                .can_sleep(false),
+        );
+        let ball_collider = world.colliders.insert_with_parent(
+            ColliderBuilder::ball(spec.radius as Real)
+                .mass(spec.mass as Real)
+                .restitution(spec.restitution as Real)
+                .friction(spec.friction as Real),
+            ball,
+            &mut world.bodies,
+        );
+        let shape = tool * spec.pose;
+        let body = world
+            .bodies
+            .insert(RigidBodyBuilder::kinematic_position_based().pose(pose32(&shape)));
+        let builder = match spec.geometry {
+            ToolGeometry::Cylinder { radius, length } => {
+                // rapier's cylinder is about its y axis; the task's about its z.
+                ColliderBuilder::cylinder((0.5 * length) as Real, radius as Real)
+                    .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+            }
+            ToolGeometry::Box { size } => ColliderBuilder::cuboid(
+                (0.5 * size[0]) as Real,
+                (0.5 * size[1]) as Real,
+                (0.5 * size[2]) as Real,
+            ),
+            ToolGeometry::Sphere { radius } => ColliderBuilder::ball(radius as Real),
+        };
+        let tool_collider = world.colliders.insert_with_parent(
+            builder
+                .restitution(spec.restitution as Real)
+                .friction(spec.friction as Real),
+            body,
+            &mut world.bodies,
+        );
+        Self {
+            spec: spec.clone(),
+            world,
+            ball,
+            ball_collider,
+            tool: body,
+            tool_collider,
+            stepping: false,
+            touched: false,
+            free_steps: 0,
+            released: false,
+            h,
+            gravity,
+            track: BallTrack::default(),
+        }
+    }
+
+    fn ball_state(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let b = &self.world.bodies[self.ball];
+        (vec64(b.translation()), vec64(b.linvel()))
+    }
+
+    /// One physics step with the tool link moving to `tool` at its end (time `t`). Returns
+    /// the contact force on the tool and a point on its line of action (base frame), to be
+    /// applied to the arm at the next step.
+    pub fn step(&mut self, tool: &Isometry3<f64>, t: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        if self.released {
+            return None;
+        }
+        let shape = tool * self.spec.pose;
+        if !self.stepping {
+            let gap = (shape.translation.vector - self.spec.ball).norm()
+                - self.spec.geometry.bounding_radius()
+                - self.spec.radius;
+            if gap > CONTACT_WINDOW {
+                return None;
+            }
+            self.stepping = true;
+            self.world.bodies[self.tool].set_position(pose32(&shape), true);
+            return None;
+        }
+        self.world.bodies[self.tool].set_next_kinematic_position(pose32(&shape));
+        self.world.step();
+        let pair = self
+            .world
+            .narrow_phase
+            .contact_pair(self.tool_collider, self.ball_collider);
+        let impulse = pair.map(|p| {
+            let i = vec64(p.total_impulse());
+            // total_impulse is on the pair's first collider.
+            if p.collider1 == self.tool_collider {
+                i
+            } else {
+                -i
+            }
+        });
+        let touching = impulse.is_some_and(|i| i.norm() > 0.0);
+        let (pos, vel) = self.ball_state();
+        if !pos.iter().chain(vel.iter()).all(|v| v.is_finite()) {
+            self.released = true;
+            return None;
+        }
+        if touching {
+            if !self.touched {
+                self.touched = true;
+                self.track.hit = true;
+                self.track.contact_time = Some(t);
+                self.world.bodies[self.ball].set_gravity_scale(1.0, true);
+            }
+            self.free_steps = 0;
+        } else if self.touched {
+            self.free_steps += 1;
+            if self.free_steps >= 2 {
+                self.release(pos, vel);
+            }
+        }
+        let f = impulse.filter(|_| touching).map(|i| i / self.h)?;
+        let point = pos - f.normalize() * self.spec.radius;
+        Some((point, f))
+    }
+
+    fn release(&mut self, pos: Vector3<f64>, vel: Vector3<f64>) {
+        self.released = true;
+        self.track.release = Some((pos.into(), vel.into()));
+    }
+
+    /// The ball's centre now (for the policy-step record).
+    pub fn record(&mut self) {
+        let p = self.ball_state().0;
+        self.track.positions.push(p.into());
+    }
+
+    /// Ends the episode: a ball touched but not yet released flies from where it is; the
+    /// landing point by the ballistic flight, the distance and the miss.
+    pub fn finish(mut self) -> BallTrack {
+        if self.touched && self.track.release.is_none() {
+            let (p, v) = self.ball_state();
+            self.release(p, v);
+        }
+        let tee = self.spec.ball;
+        let mut landing = tee;
+        if let Some((p, v)) = self.track.release {
+            let (p, v) = (Vector3::from(p), Vector3::from(v));
+            let g = self.gravity;
+            let drop = (p.z - self.spec.ground_z).max(0.0);
+            let time = if g > 0.0 {
+                (v.z + (v.z * v.z + 2.0 * g * drop).sqrt()) / g
+            } else {
+                0.0
+            };
+            landing = Point3::from(p + v * time).coords;
+            landing.z = self.spec.ground_z;
+            self.track.landing = Some(landing.into());
+            let d = Vector3::new(self.spec.direction.x, self.spec.direction.y, 0.0);
+            let d = if d.norm() > 0.0 { d.normalize() } else { d };
+            self.track.distance = (landing - tee).dot(&d);
+        }
+        if let Some(target) = self.spec.target {
+            let flat = |v: Vector3<f64>| Vector3::new(v.x, v.y, 0.0);
+            self.track.miss = Some((flat(landing) - flat(target)).norm());
+        }
+        self.track
+    }
+}
+
+impl super::episode::Contact for BallWorld {
+    fn step(&mut self, tool: &Isometry3<f64>, t: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        BallWorld::step(self, tool, t)
+    }
+
+    fn record(&mut self) {
+        BallWorld::record(self);
+    }
+}
+
+impl super::ChainSim {
+    /// An episode with the ball of `hit` on its tee: the arm as [`super::ChainSim::episode`],
+    /// the ball struck by the tool shape, and what the ball did.
+    pub fn episode_with_ball(
+        &self,
+        desired: &super::Motion,
+        hit: &HitSpec,
+    ) -> (super::ChainEpisode, BallTrack) {
+        let q0: Vec<f64> = desired
+            .q
+            .first()
+            .cloned()
+            .unwrap_or_else(|| vec![0.0; self.chain().dof()]);
+        let q0: Vec<f64> = q0
+            .iter()
+            .zip(&self.chain().joints)
+            .map(|(v, j)| v.clamp(j.lower, j.upper))
+            .collect();
+        let h = self.config().policy_dt / self.config().substeps as f64;
+        let mut ball = BallWorld::new(hit, &self.chain().tool_pose(&q0), h, self.config().gravity);
+        let ep = self.episode_in(desired, Some(&mut ball));
+        (ep, ball.finish())
+    }
+}
