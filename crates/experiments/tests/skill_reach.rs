@@ -49,3 +49,36 @@ fn ur5_reaches_within_a_centimetre() {
     let f = reach("ur5_reach.toml");
     assert!(f[2] <= 0.01, "median {} m", f[2]);
 }
+
+/// tasks/panda_hit.toml (pibb, 500 rollouts): over 5 seeds the median distance is at
+/// least twice the imitated swing's, every final swing within its speed and effort
+/// limits.
+#[test]
+fn panda_hits_twice_as_far_as_its_demonstration() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tasks/panda_hit.toml");
+    let skill = Skill::load(&path, &Overrides::default()).unwrap();
+    let imitation = skill.outcome(skill.task.imitation_theta()).unwrap();
+    let demo = imitation.ball.as_ref().unwrap();
+    assert!(
+        demo.hit && demo.distance > 0.3,
+        "the demonstration hits: {demo:?}"
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut finals: Vec<f64> = (0..5)
+        .map(|seed| {
+            let r = skill.learn_seed(seed, &mut [], &stop).unwrap();
+            let o = skill.outcome(&r.theta).unwrap();
+            assert!(o.episode.speed_ratio <= 1.0 && o.episode.effort_ratio <= 1.0);
+            let b = o.ball.unwrap();
+            assert!(b.hit);
+            assert_eq!(o.values[0], b.distance);
+            b.distance
+        })
+        .collect();
+    finals.sort_by(f64::total_cmp);
+    eprintln!(
+        "panda_hit: imitation {} m, finals {finals:?}",
+        demo.distance
+    );
+    assert!(finals[2] >= 2.0 * demo.distance, "median {} m", finals[2]);
+}

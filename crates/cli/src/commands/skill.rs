@@ -21,7 +21,7 @@ use motorskill_io::util::init_threads;
 use motorskill_log::{LogObserver, RunLog};
 
 /// Arguments of `motorskill skill`.
-#[derive(Debug, Args, serde::Serialize)]
+#[derive(Debug, Clone, Args, serde::Serialize)]
 pub struct SkillArgs {
     /// The task file (TOML): robot (URDF, tool link), demonstration, objectives, learning
     /// (docs/skill.md).
@@ -220,14 +220,21 @@ fn run_skill(args: &SkillArgs) -> Result<()> {
     match (&args.out, args.shard) {
         // A stopped shard writes nothing there: the merge finds no manifest.
         (Some(dir), Some(shard)) if !interrupted => {
-            write_shard(dir, shard, args, &skill, &results, elapsed)?;
+            // The merge reads the task file again, from wherever it runs.
+            let task = std::path::absolute(&args.task)
+                .with_context(|| format!("invalid --task {}", args.task.display()))?;
+            let options = SkillArgs {
+                task,
+                ..args.clone()
+            };
+            write_shard(dir, shard, &options, &skill, &results, elapsed)?;
         }
         (Some(dir), None) => write_outputs(dir, &skill, &pairs, &summary, interrupted)?,
         _ => {}
     }
     if let Some(mut l) = log {
         if let Some((_, first)) = pairs.first() {
-            log_motions(&mut l, &skill, &imitation, first)?;
+            log_motions(&mut l, &skill, &imitation, first, pairs[0].0.seed)?;
         }
         l.set_results(&summary);
         l.finish_in_place()?;

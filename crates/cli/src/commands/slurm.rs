@@ -56,6 +56,13 @@ pub struct SlurmArgs {
     pub command: Vec<String>,
 }
 
+fn absolute_path(p: &str) -> Result<String> {
+    Ok(std::path::absolute(p)
+        .with_context(|| format!("invalid --task {p}"))?
+        .display()
+        .to_string())
+}
+
 /// Runs `motorskill slurm`: checks, then the script on stdout.
 pub fn run(args: &SlurmArgs) -> Result<()> {
     check_count("shards", args.shards, 1, MAX_SHARDS as u64)?;
@@ -144,9 +151,23 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
             .with_context(|| format!("invalid --motorskill {}", p.display()))?,
         None => std::env::current_exe().context("cannot find the motorskill executable")?,
     };
+    // A task file named relative to here, named so that every job finds it.
+    let mut command = args.command.clone();
+    if name == "skill" {
+        let mut i = 1;
+        while i < command.len() {
+            if command[i] == "--task" && i + 1 < command.len() {
+                command[i + 1] = absolute_path(&command[i + 1])?;
+                i += 1;
+            } else if let Some(v) = command[i].strip_prefix("--task=") {
+                command[i] = format!("--task={}", absolute_path(v)?);
+            }
+            i += 1;
+        }
+    }
     let script = SlurmScript {
         motorskill,
-        command: args.command.clone(),
+        command,
         shards: args.shards as usize,
         out,
         job_name: args

@@ -4,4 +4,5 @@
 pub mod demo;
 pub mod output;
 pub mod run;
+pub mod scene;
 pub mod task;

@@ -12,16 +12,13 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use motorskill_log::RunLog;
-use motorskill_log::foxglove::{
-    self, FrameTransform, FrameTransforms, JointStates, Quaternion, RobotDescription, Timestamp,
-};
 use motorskill_plot::{Axes, xy_plot};
 use motorskill_sim::skill_task::SkillOutcome;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::run::{SeedResult, Skill, trajectory_csv};
+pub use super::scene::log_motions;
 use crate::shard::{Manifest, Shard, ShardDir, check_count, check_out, check_set, plan, read_data};
 use crate::tball::{QuartileCurve, install_with};
 
@@ -88,89 +85,6 @@ pub fn write_outputs(
         }
         Ok(())
     })
-}
-
-/// Writes the user's robot into the log: the URDF (attached, and on
-/// `/robot_description`), then the imitated motion and the first seed's final motion
-/// one after the other on `/joint_states` (`foxglove.JointStates`, URDF joint names) and
-/// `/tf` (`foxglove.FrameTransforms`: every known link of the URDF tree in its parent's
-/// frame, the base in `world`).
-pub fn log_motions(
-    log: &mut RunLog,
-    skill: &Skill,
-    imitation: &SkillOutcome,
-    last: &SkillOutcome,
-) -> Result<()> {
-    let name = skill
-        .file
-        .robot
-        .urdf
-        .file_name()
-        .map_or("robot.urdf".into(), |n| n.to_string_lossy().into_owned());
-    log.attach(&name, "application/xml", skill.urdf.as_bytes())?;
-    let rd = foxglove::add_robot_description_channel(log)?;
-    let js = foxglove::add_joint_states_channel(log, "/joint_states")?;
-    let tf = foxglove::add_frame_transforms_channel(log, "/tf")?;
-    let chain = skill.task.sim().chain();
-    let names = chain.joint_names();
-    let dt = skill.task.sim().config().policy_dt;
-    let start = log.movement_start_ns();
-    log.write(
-        rd,
-        start,
-        &RobotDescription {
-            data: skill.urdf.clone(),
-        },
-    )?;
-    let mut frames = Vec::new();
-    let mut t0 = 0.0;
-    for o in [imitation, last] {
-        for (k, (q, qd)) in o.episode.q.iter().zip(&o.episode.qd).enumerate() {
-            let t = t0 + k as f64 * dt;
-            let stamp = Timestamp::from_nanos(log.movement_time_ns(t));
-            foxglove::write_joint_states(log, js, &JointStates::from_slices(stamp, &names, q, qd))?;
-            chain.frames(q, &mut frames);
-            let poses = chain.link_poses(&frames);
-            let mut transforms = vec![FrameTransform {
-                timestamp: stamp,
-                parent_frame_id: "world".into(),
-                child_frame_id: chain.base.clone(),
-                translation: foxglove::Vector3 {
-                    x: 0.0,
-                    y: 0.0,
-                    z: 0.0,
-                },
-                rotation: Quaternion {
-                    x: 0.0,
-                    y: 0.0,
-                    z: 0.0,
-                    w: 1.0,
-                },
-            }];
-            for ((link, _, _), pose) in chain.links.iter().zip(&poses).skip(1) {
-                let r = pose.rotation;
-                transforms.push(FrameTransform {
-                    timestamp: stamp,
-                    parent_frame_id: chain.base.clone(),
-                    child_frame_id: link.clone(),
-                    translation: foxglove::Vector3 {
-                        x: pose.translation.x,
-                        y: pose.translation.y,
-                        z: pose.translation.z,
-                    },
-                    rotation: Quaternion {
-                        x: r.i,
-                        y: r.j,
-                        z: r.k,
-                        w: r.w,
-                    },
-                });
-            }
-            foxglove::write_frame_transforms(log, tf, &FrameTransforms { transforms })?;
-        }
-        t0 += o.episode.q.len() as f64 * dt + 1.0;
-    }
-    Ok(())
 }
 
 /// The exact results of a skill shard (`shard.bin`).

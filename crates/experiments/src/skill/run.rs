@@ -10,7 +10,9 @@ use std::sync::atomic::AtomicBool;
 use motorskill_estimators::learn::{
     IterationInfo, LearnConfig, Method, MethodKind, MethodParams, Observer, Problem, Space, learn,
 };
-use motorskill_sim::chain::{Chain, ChainSim, ChainSimConfig, HitSpec, Motion, ToolGeometry};
+use motorskill_sim::chain::{
+    Chain, ChainSim, ChainSimConfig, HitSpec, Motion, ToolGeometry, Unused,
+};
 use motorskill_sim::skill_task::{Objective, SkillOutcome, SkillPolicy, SkillTask};
 use nalgebra::Vector3;
 use serde_json::{Value, json};
@@ -64,8 +66,9 @@ pub struct Skill {
     pub rollouts: u64,
     /// The seeds, in order.
     pub seeds: Vec<u64>,
-    /// Collision meshes the URDF names on simulated links, unused (no contact here).
-    pub unused_meshes: Vec<String>,
+    /// The URDF's collision shapes of the simulated links that the simulation does not use,
+    /// each with the link and the reason (all of them in a task without contact).
+    pub unused_shapes: Vec<Unused>,
 }
 
 /// One seed's learning run.
@@ -154,6 +157,23 @@ impl Skill {
             }
         }
         let tool_point = Vector3::from(robot.tool_point);
+        // The arm's collision shapes take part where the task has contact (a hit).
+        let has_contact = file
+            .objectives
+            .iter()
+            .any(|o| matches!(o, ObjectiveSpec::Hit { .. }));
+        let urdf_dir = robot.urdf.parent().unwrap_or(Path::new("."));
+        let (link_shapes, unused_shapes) = if has_contact {
+            chain.collision_shapes(&urdf, urdf_dir)
+        } else {
+            let (shapes, mut unused) = chain.collision_shapes(&urdf, urdf_dir);
+            unused.extend(shapes.into_iter().map(|s| Unused {
+                link: s.link,
+                shape: s.source,
+                reason: "the task has no contact".into(),
+            }));
+            (Vec::new(), unused)
+        };
         let (origin, bound) = chain.reach_bound(&tool_point);
         let mut objectives = Vec::new();
         for (i, o) in file.objectives.iter().enumerate() {
@@ -247,6 +267,7 @@ impl Skill {
                             restitution: HIT_RESTITUTION,
                             friction: HIT_FRICTION,
                             ground_z: 0.0,
+                            links: link_shapes.clone(),
                             direction: Vector3::from(*direction),
                             target: target.map(Vector3::from),
                             geometry,
@@ -268,7 +289,6 @@ impl Skill {
             zeta: sim_cfg.zeta,
             damping: sim_cfg.damping,
         };
-        let unused_meshes = chain.collision_meshes.clone();
         let sim = ChainSim::new(chain, config).map_err(|e| file.error_at("sim", e.to_string()))?;
         let motion = Motion {
             q: resampled.q,
@@ -303,14 +323,33 @@ impl Skill {
                 ),
             ));
         }
+        let flag =
+            |name: &str, message: String| TaskFileError::new(&file.path, None, Some(name), message);
         let rollouts = overrides.rollouts.unwrap_or(file.learn.rollouts);
+        if let Some(r) = overrides.rollouts
+            && !(1..=super::task::MAX_ROLLOUTS).contains(&r)
+        {
+            return Err(flag(
+                "--rollouts",
+                format!("{r}: must be in 1..={}", super::task::MAX_ROLLOUTS),
+            ));
+        }
         let seeds = overrides.seeds.unwrap_or(file.learn.seeds);
+        if let Some(n) = overrides.seeds
+            && !(1..=super::task::MAX_SEEDS).contains(&n)
+        {
+            return Err(flag(
+                "--seeds",
+                format!("{n}: must be in 1..={}", super::task::MAX_SEEDS),
+            ));
+        }
         let first = overrides.seed.unwrap_or(file.learn.seed);
         if first.checked_add(seeds).is_none() {
-            return Err(file.error_at(
-                "learn.seed",
-                format!("{first} + {seeds} seeds passes the largest seed"),
-            ));
+            let message = format!("{first} + {seeds} seeds passes the largest seed");
+            return Err(match overrides.seed {
+                Some(_) => flag("--seed", message),
+                None => file.error_at("learn.seed", message),
+            });
         }
         let skill = Self {
             urdf,
@@ -318,7 +357,7 @@ impl Skill {
             method,
             rollouts,
             seeds: (first..first + seeds).collect(),
-            unused_meshes,
+            unused_shapes,
             file,
         };
         skill
@@ -462,7 +501,10 @@ impl Skill {
             "robot": {
                 "urdf": self.file.robot.urdf.display().to_string(),
                 "base": chain.base, "tool": chain.tool, "joints": chain.joint_names(),
-                "unused": { "links": chain.unused_links, "collision_meshes": self.unused_meshes },
+                "unused": {
+                    "links": chain.unused_links,
+                    "collision_shapes": self.unused_shapes.iter().map(|u| json!({"link": u.link, "shape": u.shape, "reason": u.reason})).collect::<Vec<_>>(),
+                },
             },
             "method": self.method.method.name(),
             "learn_goals": self.task.learns_goals(),

@@ -13,6 +13,9 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 use rapier3d::prelude::*;
 
+use super::model::Chain;
+use super::shapes::{LinkGeometry, LinkShape, bounding_radius};
+
 /// Distance (m) between the tool shape's bounding sphere and the ball within which rapier
 /// steps.
 pub const CONTACT_WINDOW: f64 = 0.3;
@@ -39,18 +42,6 @@ pub enum ToolGeometry {
     },
 }
 
-impl ToolGeometry {
-    fn bounding_radius(&self) -> f64 {
-        match *self {
-            Self::Cylinder { radius, length } => (radius * radius + 0.25 * length * length).sqrt(),
-            Self::Box { size } => {
-                0.5 * (size[0] * size[0] + size[1] * size[1] + size[2] * size[2]).sqrt()
-            }
-            Self::Sphere { radius } => radius,
-        }
-    }
-}
-
 /// A hit: the ball, the tool shape, how the distance is measured.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HitSpec {
@@ -74,6 +65,9 @@ pub struct HitSpec {
     pub geometry: ToolGeometry,
     /// Its pose in the tool link's frame.
     pub pose: Isometry3<f64>,
+    /// The arm's own collision shapes ([`Chain::collision_shapes`]), which the ball
+    /// collides with too.
+    pub links: Vec<LinkShape>,
 }
 
 /// What the ball did in an episode.
@@ -105,8 +99,41 @@ fn pose32(p: &Isometry3<f64>) -> Pose {
     )
 }
 
+/// rapier's collider of a shape (its cylinders stand on y, the URDF's and the task's on z).
+fn collider(g: &LinkGeometry) -> Option<ColliderBuilder> {
+    Some(match g {
+        LinkGeometry::Box(s) => ColliderBuilder::cuboid(
+            (0.5 * s[0]) as Real,
+            (0.5 * s[1]) as Real,
+            (0.5 * s[2]) as Real,
+        ),
+        LinkGeometry::Cylinder { radius, length } => {
+            ColliderBuilder::cylinder((0.5 * length) as Real, *radius as Real)
+                .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+        }
+        LinkGeometry::Sphere(r) => ColliderBuilder::ball(*r as Real),
+        LinkGeometry::Hull(points) => {
+            let p: Vec<Vector> = points
+                .iter()
+                .map(|v| Vector::new(v[0] as Real, v[1] as Real, v[2] as Real))
+                .collect();
+            ColliderBuilder::convex_hull(&p)?
+        }
+    })
+}
+
 fn vec64(v: Vector) -> Vector3<f64> {
     Vector3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
+}
+
+/// A kinematic body of the ball's world: its chain body, its pose there, its bounding
+/// radius.
+struct Kinematic {
+    handle: RigidBodyHandle,
+    collider: ColliderHandle,
+    body: usize,
+    pose: Isometry3<f64>,
+    radius: f64,
 }
 
 /// The ball's world during one episode.
@@ -115,8 +142,9 @@ pub(crate) struct BallWorld {
     world: PhysicsWorld,
     ball: RigidBodyHandle,
     ball_collider: ColliderHandle,
-    tool: RigidBodyHandle,
-    tool_collider: ColliderHandle,
+    /// The tool shape (on the last body), then the links' shapes.
+    kinematic: Vec<Kinematic>,
+    frames: Vec<super::BodyFrame>,
     stepping: bool,
     touched: bool,
     free_steps: usize,
@@ -128,8 +156,8 @@ pub(crate) struct BallWorld {
 }
 
 impl BallWorld {
-    /// The ball at rest on its tee, the tool shape at `tool` (the tool link's pose).
-    pub fn new(spec: &HitSpec, tool: &Isometry3<f64>, h: f64, gravity: f64) -> Self {
+    /// The ball at rest on its tee beside `chain`'s tool shape and link shapes.
+    pub fn new(spec: &HitSpec, chain: &Chain, h: f64, gravity: f64) -> Self {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -gravity as Real);
         world.integration_parameters.dt = h as Real;
@@ -149,37 +177,44 @@ impl BallWorld {
             ball,
             &mut world.bodies,
         );
-        let shape = tool * spec.pose;
-        let body = world
-            .bodies
-            .insert(RigidBodyBuilder::kinematic_position_based().pose(pose32(&shape)));
-        let builder = match spec.geometry {
-            ToolGeometry::Cylinder { radius, length } => {
-                // rapier's cylinder is about its y axis; the task's about its z.
-                ColliderBuilder::cylinder((0.5 * length) as Real, radius as Real)
-                    .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
-            }
-            ToolGeometry::Box { size } => ColliderBuilder::cuboid(
-                (0.5 * size[0]) as Real,
-                (0.5 * size[1]) as Real,
-                (0.5 * size[2]) as Real,
-            ),
-            ToolGeometry::Sphere { radius } => ColliderBuilder::ball(radius as Real),
+        let tool_shape = match spec.geometry {
+            ToolGeometry::Cylinder { radius, length } => LinkGeometry::Cylinder { radius, length },
+            ToolGeometry::Box { size } => LinkGeometry::Box(size),
+            ToolGeometry::Sphere { radius } => LinkGeometry::Sphere(radius),
         };
-        let tool_collider = world.colliders.insert_with_parent(
-            builder
-                .restitution(spec.restitution as Real)
-                .friction(spec.friction as Real),
-            body,
-            &mut world.bodies,
-        );
+        let tool = (chain.dof(), chain.tool_offset * spec.pose, &tool_shape);
+        let mut kinematic = Vec::new();
+        for (body, pose, geometry) in
+            std::iter::once(tool).chain(spec.links.iter().map(|l| (l.body, l.pose, &l.geometry)))
+        {
+            let Some(builder) = collider(geometry) else {
+                continue;
+            };
+            let handle = world
+                .bodies
+                .insert(RigidBodyBuilder::kinematic_position_based());
+            let collider = world.colliders.insert_with_parent(
+                builder
+                    .restitution(spec.restitution as Real)
+                    .friction(spec.friction as Real),
+                handle,
+                &mut world.bodies,
+            );
+            kinematic.push(Kinematic {
+                handle,
+                collider,
+                body,
+                pose,
+                radius: bounding_radius(geometry),
+            });
+        }
         Self {
             spec: spec.clone(),
             world,
             ball,
             ball_collider,
-            tool: body,
-            tool_collider,
+            kinematic,
+            frames: Vec::new(),
             stepping: false,
             touched: false,
             free_steps: 0,
@@ -195,47 +230,65 @@ impl BallWorld {
         (vec64(b.translation()), vec64(b.linvel()))
     }
 
-    /// One physics step with the tool link moving to `tool` at its end (time `t`). Returns
-    /// the contact force on the tool and a point on its line of action (base frame), to be
-    /// applied to the arm at the next step.
-    pub fn step(&mut self, tool: &Isometry3<f64>, t: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    /// One physics step of the ball with the arm at `q` at its end (time `t`). Returns
+    /// the contact forces on the arm's bodies (body index, a point on the line of action,
+    /// the force; base frame), to be applied to the arm at the next step.
+    pub fn step(&mut self, chain: &Chain, q: &[f64], t: f64) -> Contacts {
         if self.released {
-            return None;
+            return Vec::new();
         }
-        let shape = tool * self.spec.pose;
+        chain.frames(q, &mut self.frames);
+        let frames = &self.frames;
+        let world_pose = |k: &Kinematic| {
+            if k.body == 0 {
+                k.pose
+            } else {
+                frames[k.body - 1].pose * k.pose
+            }
+        };
         if !self.stepping {
-            let gap = (shape.translation.vector - self.spec.ball).norm()
-                - self.spec.geometry.bounding_radius()
-                - self.spec.radius;
-            if gap > CONTACT_WINDOW {
-                return None;
+            let near = self.kinematic.iter().any(|k| {
+                (world_pose(k).translation.vector - self.spec.ball).norm()
+                    - k.radius
+                    - self.spec.radius
+                    <= CONTACT_WINDOW
+            });
+            if !near {
+                return Vec::new();
             }
             self.stepping = true;
-            self.world.bodies[self.tool].set_position(pose32(&shape), true);
-            return None;
-        }
-        self.world.bodies[self.tool].set_next_kinematic_position(pose32(&shape));
-        self.world.step();
-        let pair = self
-            .world
-            .narrow_phase
-            .contact_pair(self.tool_collider, self.ball_collider);
-        let impulse = pair.map(|p| {
-            let i = vec64(p.total_impulse());
-            // total_impulse is on the pair's first collider.
-            if p.collider1 == self.tool_collider {
-                i
-            } else {
-                -i
+            for k in &self.kinematic {
+                self.world.bodies[k.handle].set_position(pose32(&world_pose(k)), true);
             }
-        });
-        let touching = impulse.is_some_and(|i| i.norm() > 0.0);
+            return Vec::new();
+        }
+        for k in &self.kinematic {
+            self.world.bodies[k.handle].set_next_kinematic_position(pose32(&world_pose(k)));
+        }
+        self.world.step();
         let (pos, vel) = self.ball_state();
         if !pos.iter().chain(vel.iter()).all(|v| v.is_finite()) {
             self.released = true;
-            return None;
+            return Vec::new();
         }
-        if touching {
+        let mut forces = Vec::new();
+        for k in &self.kinematic {
+            let Some(p) = self
+                .world
+                .narrow_phase
+                .contact_pair(k.collider, self.ball_collider)
+            else {
+                continue;
+            };
+            // total_impulse is on the pair's first collider.
+            let i = vec64(p.total_impulse());
+            let i = if p.collider1 == k.collider { i } else { -i };
+            if i.norm() > 0.0 {
+                let f = i / self.h;
+                forces.push((k.body, pos - f.normalize() * self.spec.radius, f));
+            }
+        }
+        if !forces.is_empty() {
             if !self.touched {
                 self.touched = true;
                 self.track.hit = true;
@@ -249,9 +302,7 @@ impl BallWorld {
                 self.release(pos, vel);
             }
         }
-        let f = impulse.filter(|_| touching).map(|i| i / self.h)?;
-        let point = pos - f.normalize() * self.spec.radius;
-        Some((point, f))
+        forces
     }
 
     fn release(&mut self, pos: Vector3<f64>, vel: Vector3<f64>) {
@@ -299,8 +350,8 @@ impl BallWorld {
 }
 
 impl super::episode::Contact for BallWorld {
-    fn step(&mut self, tool: &Isometry3<f64>, t: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
-        BallWorld::step(self, tool, t)
+    fn step(&mut self, chain: &Chain, q: &[f64], t: f64) -> Contacts {
+        BallWorld::step(self, chain, q, t)
     }
 
     fn record(&mut self) {
@@ -308,26 +359,21 @@ impl super::episode::Contact for BallWorld {
     }
 }
 
+/// Contact forces on the arm's bodies: (body index, a point on the line of action, the
+/// force), base frame.
+pub(crate) type Contacts = Vec<(usize, Vector3<f64>, Vector3<f64>)>;
+
 impl super::ChainSim {
     /// An episode with the ball of `hit` on its tee: the arm as [`super::ChainSim::episode`],
-    /// the ball struck by the tool shape, and what the ball did.
+    /// the ball struck by the tool shape or the arm's collision shapes, and what the ball
+    /// did.
     pub fn episode_with_ball(
         &self,
         desired: &super::Motion,
         hit: &HitSpec,
     ) -> (super::ChainEpisode, BallTrack) {
-        let q0: Vec<f64> = desired
-            .q
-            .first()
-            .cloned()
-            .unwrap_or_else(|| vec![0.0; self.chain().dof()]);
-        let q0: Vec<f64> = q0
-            .iter()
-            .zip(&self.chain().joints)
-            .map(|(v, j)| v.clamp(j.lower, j.upper))
-            .collect();
         let h = self.config().policy_dt / self.config().substeps as f64;
-        let mut ball = BallWorld::new(hit, &self.chain().tool_pose(&q0), h, self.config().gravity);
+        let mut ball = BallWorld::new(hit, self.chain(), h, self.config().gravity);
         let ep = self.episode_in(desired, Some(&mut ball));
         (ep, ball.finish())
     }

@@ -15,19 +15,25 @@
 //! physics integrate `M q̈ = τ − h − d q̇` semi-implicitly (velocity first) in `substeps`
 //! physics steps per policy step.
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::Vector3;
 
 use super::ChainError;
 use super::dynamics::Dynamics;
 use super::model::{Chain, JointKind};
 
-/// Something the tool touches during an episode (the ball of a `hit`): stepped after each
-/// physics step with the tool link's new pose, it returns the contact force on the tool
-/// and a point on its line of action, applied to the arm as joint torques Jᵀ F at the
-/// next physics step.
+/// Something the arm touches during an episode (the ball of a `hit`): stepped after each
+/// physics step with the arm's new configuration, it returns the contact forces on the
+/// arm's bodies, applied to the arm as joint torques Jᵀ F at the next physics step.
 pub(crate) trait Contact {
-    /// One physics step ending at time `t` with the tool link at `tool`.
-    fn step(&mut self, tool: &Isometry3<f64>, t: f64) -> Option<(Vector3<f64>, Vector3<f64>)>;
+    /// One physics step ending at time `t` with the arm at `q`: the contact forces on the
+    /// arm's bodies (body index, 0 the base and k + 1 joint k's; a point on the line of
+    /// action; the force; base frame).
+    fn step(
+        &mut self,
+        chain: &Chain,
+        q: &[f64],
+        t: f64,
+    ) -> Vec<(usize, Vector3<f64>, Vector3<f64>)>;
     /// Records the state at a policy step.
     fn record(&mut self);
 }
@@ -177,7 +183,7 @@ impl ChainSim {
         );
         let mut ep = ChainEpisode::default();
         // The contact force on the tool from the last physics step and its point.
-        let mut external: Option<(Vector3<f64>, Vector3<f64>)> = None;
+        let mut external: Vec<(usize, Vector3<f64>, Vector3<f64>)> = Vec::new();
         for k in 0..steps {
             ep.q.push(q.clone());
             ep.qd.push(qd.clone());
@@ -214,13 +220,15 @@ impl ChainSim {
                     tau[i] = v.clamp(-e, e);
                     ep.effort_ratio = ep.effort_ratio.max(tau[i].abs() / e);
                     rhs[i] = tau[i] - bias[i] - c.damping * qd[i];
-                    if let Some((point, force)) = external {
+                    // A force on body b moves the joints before it (joint i moves bodies
+                    // i + 1 and on).
+                    for (_, point, force) in external.iter().filter(|e| e.0 > i) {
                         let f = &dynamics.frames[i];
                         rhs[i] += match chain.joints[i].kind {
-                            JointKind::Prismatic => f.axis.dot(&force),
+                            JointKind::Prismatic => f.axis.dot(force),
                             _ => f
                                 .axis
-                                .dot(&(point - f.pose.translation.vector).cross(&force)),
+                                .dot(&(point - f.pose.translation.vector).cross(force)),
                         };
                     }
                 }
@@ -255,7 +263,7 @@ impl ChainSim {
                 }
                 if let Some(touch) = contact.as_deref_mut() {
                     let time = k as f64 * c.policy_dt + t + h;
-                    external = touch.step(&chain.tool_pose(&q), time);
+                    external = touch.step(chain, &q, time);
                 }
                 ep.speed_clamps += u64::from(clamped);
                 ep.stop_steps += u64::from(stopped);

@@ -26,12 +26,16 @@ mod ball;
 mod dynamics;
 mod episode;
 mod model;
+#[cfg(feature = "tball")]
+mod shapes;
 
 #[cfg(feature = "tball")]
 pub use ball::{BallTrack, CONTACT_WINDOW, HitSpec, ToolGeometry};
 pub use dynamics::{BodyFrame, Dynamics};
 pub use episode::{ChainEpisode, ChainSim, ChainSimConfig, Motion};
 pub use model::{Chain, ChainJoint, Inertial, JointKind, MAX_ELEMENTS, urdf_pose};
+#[cfg(feature = "tball")]
+pub use shapes::{LinkGeometry, LinkShape, MAX_HULL_POINTS, MAX_MESH_BYTES, Unused};
 
 /// Why a chain cannot be built or simulated: one line naming the link, joint or value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
