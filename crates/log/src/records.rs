@@ -213,8 +213,8 @@ pub fn count_schema(description: &str) -> Value {
 }
 
 /// The named scalars declared in the schema of [`IterationRecord::extras`]
-/// (name, description): the measurements the T-ball task reports for the
-/// noise-free θ. Other names are still written but not declared, so
+/// (name, description): the measurements the T-ball task and the skill runner
+/// (`motorskill skill`) report for the noise-free θ. Other names are still written but not declared, so
 /// Foxglove does not offer them in its message-path completion.
 pub const EXTRAS_FIELDS: &[(&str, &str)] = &[
     (
@@ -225,6 +225,22 @@ pub const EXTRAS_FIELDS: &[(&str, &str)] = &[
     (
         "tracking_rms",
         "T-ball: RMS joint tracking error of the swing, rad",
+    ),
+    (
+        "speed_ratio",
+        "skill: largest joint speed over its URDF velocity limit (<= 1, the limit is enforced)",
+    ),
+    (
+        "effort_ratio",
+        "skill: largest applied joint torque over its URDF effort limit (<= 1, the limit is enforced)",
+    ),
+    (
+        "diverged",
+        "skill: 1 if the simulation diverged, 0 otherwise",
+    ),
+    (
+        "objective0",
+        "skill: the first objective's value in its own unit (error_m, distance_m, ...)",
     ),
 ];
 

@@ -411,7 +411,7 @@ fn ball_positions(track: &BallTrack, spec: &HitSpec, gravity: f64, dt: f64) -> V
     for (j, x) in out.iter_mut().enumerate().skip(k0 + 1) {
         let t = (j - k0) as f64 * dt;
         let q = p + v * t - nalgebra::Vector3::new(0.0, 0.0, 0.5 * gravity * t * t);
-        *x = if q.z <= spec.ground_z || gravity <= 0.0 && t > 0.0 {
+        *x = if gravity <= 0.0 || q.z <= spec.ground_z {
             landing
         } else {
             q.into()
