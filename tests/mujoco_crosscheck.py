@@ -12,8 +12,9 @@ and no joint limits in either (`--limits 0`; inside the limits rapier's limit
 constraints are inactive anyway, but free motion under gravity soon reaches some
 limit, and a limit impact is a contact model, not the dynamics checked here).
 
-For every case (free motion from several states with zero torque, with gravity and
-with the episodes' ideal gravity compensation; motion under sinusoidal torques) the
+For every case (free motion from several states with zero torque, with gravity, as the
+episodes' links feel it since issue #20, and with weightless links; motion under
+sinusoidal torques) the
 reference is MuJoCo's RK4 at 2.5e-5 s. Both time steppings are first order (semi-implicit
 Euler substeps, implicit damping; rapier also linearises the Coriolis term implicitly),
 so a trajectory is q(h) = q + C h + O(h^2) with h = physics_dt:

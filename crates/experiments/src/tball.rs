@@ -149,34 +149,26 @@ pub fn run_seed(
         return Err(e).context("writing the MCAP log failed");
     }
     let result = result?;
-    // A final swing whose physics diverges is a miss, as during learning
-    // ([`MissOnDivergence`](crate::tball_methods::MissOnDivergence)).
-    let (distance, hit, rms, max, speed, diverged) = match task.swing(&result.theta, false) {
-        Ok(s) => (
-            s.episode.distance,
-            s.episode.hit,
-            s.episode.tracking_rms,
-            s.episode.tracking_max,
-            s.episode.speed_ratio,
-            false,
-        ),
-        Err(e) if crate::tball_methods::is_divergence(&e) => {
-            (0.0, false, f64::NAN, f64::NAN, f64::NAN, true)
-        }
-        Err(e) => return Err(e.into()),
-    };
+    // A final swing whose physics diverges is a miss (distance 0), as during
+    // learning ([`Episode::diverged_at`](motorskill_sim::tball::Episode::diverged_at)).
+    let s = task.swing(&result.theta, false)?;
+    let e = &s.episode;
+    let diverged = e.diverged_at.is_some();
     let outcome = SeedOutcome {
         seed: config.seed,
-        final_distance: distance,
-        final_hit: hit,
+        final_distance: e.distance,
+        final_hit: e.hit,
         best_distance: best.distance,
         final_return: result.final_return,
         rollouts: result.rollouts,
         iterations: result.iterations,
         steps: result.steps,
-        tracking_rms: rms,
-        tracking_max: max,
-        speed_ratio: speed,
+        tracking_rms: e.tracking_rms,
+        tracking_max: e.tracking_max,
+        speed_ratio: e.speed_ratio,
+        effort_ratio: e.effort_ratio,
+        effort_demand: e.effort_demand,
+        position_excess: e.position_excess,
         interrupted: result.stopped,
         final_diverged: diverged,
     };
@@ -213,8 +205,19 @@ pub struct SeedOutcome {
     pub tracking_rms: f64,
     /// Largest tracking error of the final swing, rad.
     pub tracking_max: f64,
-    /// Largest joint speed of the final swing over its limit.
+    /// Largest joint speed of the final swing over its limit (≤ 1: enforced).
     pub speed_ratio: f64,
+    /// Largest applied joint torque of the final swing over its effort limit, gravity
+    /// compensation included (≤ 1: enforced).
+    #[serde(default)]
+    pub effort_ratio: f64,
+    /// Largest torque the controller demanded in the final swing over the effort limit
+    /// (before the clamp).
+    #[serde(default)]
+    pub effort_demand: f64,
+    /// Largest excursion of a joint of the final swing beyond its position limit, rad.
+    #[serde(default)]
+    pub position_excess: f64,
     /// Whether a signal stopped the seed.
     pub interrupted: bool,
     /// Whether the final swing's physics diverged.
@@ -242,6 +245,9 @@ impl SeedRun {
             "tracking_rms": o.tracking_rms,
             "tracking_max": o.tracking_max,
             "speed_ratio": o.speed_ratio,
+            "effort_ratio": o.effort_ratio,
+            "effort_demand": o.effort_demand,
+            "position_excess": o.position_excess,
             "interrupted": o.interrupted,
             "distance_curve": curve.iter().map(|(r, d)| serde_json::json!([r, d])).collect::<Vec<_>>(),
             "theta": theta,
@@ -575,6 +581,30 @@ mod tests {
         let s = q.series("m");
         let band = s.band.unwrap();
         assert_eq!((band.lower, band.upper), (q.q1.clone(), q.q3.clone()));
+    }
+
+    /// A swing that diverges is a miss in the final evaluation and in the log's scenes
+    /// (issue #20: the final swing of `--log` was re-simulated with recording, diverged
+    /// after the hit the unrecorded run had scored, and the error ended the run, exit 2):
+    /// the scenes are written, the swing's distance is 0 and its extras say `diverged`.
+    #[test]
+    fn a_diverging_final_swing_is_a_logged_miss() {
+        use motorskill_estimators::learn::Task as _;
+        use motorskill_sim::tball::{ARM7_URDF, TballConfig, TballSim};
+        let sim = TballSim::from_urdf_str(ARM7_URDF, TballConfig::default()).unwrap();
+        let task = TballTask::new(sim).unwrap().with_divergence_after(300);
+        let theta = task.imitation_theta().to_vec();
+        let s = task.swing(&theta, true).unwrap();
+        assert_eq!(s.episode.distance, 0.0);
+        assert!(s.episode.diverged_at.is_some());
+        let (_, _, extras) = task.evaluate_with_extras(&theta).unwrap();
+        assert!(extras.contains(&("diverged", 1.0)), "{extras:?}");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.mcap");
+        let mut log = RunLog::create(&path, &serde_json::json!({"command": "test"}), "0").unwrap();
+        write_swing_scenes(&mut log, &task, &theta, None).unwrap();
+        log.finish().unwrap();
+        assert!(std::fs::metadata(&path).unwrap().len() > 0);
     }
 
     #[test]

@@ -15,11 +15,12 @@
 //! * `--duration S`: simulated time (s), rounded to whole physics steps; default 0.5;
 //! * `--physics-dt`, `--solver-iterations`, `--damping`: [`TballConfig`] fields (default:
 //!   the sim's defaults);
-//! * `--gravity 0|1`: whether the links feel gravity (default 1; 0 is the episodes'
-//!   ideal gravity compensation);
-//! * `--limits 0|1`: whether the URDF joint limits are enforced (default 1);
-//! * `--arm-dynamics native|rapier`: our chain dynamics (the default, handing over to
-//!   rapier's multibody near a joint limit, as episodes do) or rapier's multibody throughout;
+//! * `--gravity 0|1`: whether the links feel gravity (default 1, as in the episodes; 0:
+//!   weightless links);
+//! * `--limits 0|1`: whether the URDF's position and velocity limits are enforced as in
+//!   the episodes (hard stops and the speed clamp after each physics step; default 1);
+//! * `--arm-dynamics native|rapier`: our chain dynamics (the default) or rapier's
+//!   multibody throughout;
 //! * torque of joint j at step k, held over the step: `offset_j + amp_j sin(2 pi freq_j t_k +
 //!   phase_j)` (N m, Hz, rad) from `--offset`, `--amp`, `--freq`, `--phase` (default 0:
 //!   free motion);

@@ -75,6 +75,7 @@ pub struct TballTask {
     imitation: Vec<f64>,
     noise: TballNoise,
     scales: [f64; NUM_JOINTS],
+    diverge_after_step: Option<usize>,
 }
 
 impl std::fmt::Debug for TballTask {
@@ -133,6 +134,7 @@ impl TballTask {
             imitation,
             noise: TballNoise::default(),
             scales: [1.0; NUM_JOINTS],
+            diverge_after_step: None,
         })
     }
 
@@ -144,6 +146,15 @@ impl TballTask {
             JointScales::Equal => [1.0; NUM_JOINTS],
             JointScales::Demo => demo_scales(&self.demo),
         };
+        self
+    }
+
+    /// Test hook: every episode's state turns non-finite after physics step `step`
+    /// ([`EpisodeOptions::diverge_after_step`]), to test what a diverging simulation does.
+    #[doc(hidden)]
+    #[must_use]
+    pub fn with_divergence_after(mut self, step: usize) -> Self {
+        self.diverge_after_step = Some(step);
         self
     }
 
@@ -208,7 +219,8 @@ impl TballTask {
     }
 
     /// Runs the noise-free swing of θ (optionally recording poses). A simulation that
-    /// diverges is [`LoopTaskError::Diverged`].
+    /// diverges is a miss ([`Episode::diverged_at`]: distance 0, so each DOF's return is
+    /// −ĉ2 Σ q̈² dt of the desired swing), recorded or not.
     pub fn swing(&self, theta: &[f64], record: bool) -> Result<SwingResult, LoopTaskError> {
         let mut out = MultiRollout::default();
         rollout_multi(
@@ -221,6 +233,7 @@ impl TballTask {
         let desired = self.desired(&out);
         let options = EpisodeOptions {
             record,
+            diverge_after_step: self.diverge_after_step,
             ..EpisodeOptions::default()
         };
         let episode = self.sim.episode_with(&desired, &options).map_err(sim_err)?;
@@ -283,7 +296,11 @@ impl Task for TballTask {
             &mut out,
         )?;
         let desired = self.desired(&out);
-        let episode = self.sim.episode(&desired, false).map_err(sim_err)?;
+        let options = EpisodeOptions {
+            diverge_after_step: self.diverge_after_step,
+            ..EpisodeOptions::default()
+        };
+        let episode = self.sim.episode_with(&desired, &options).map_err(sim_err)?;
         let dof = Self::dof_returns(&desired, episode.distance);
         // Per-step rewards whose sum is the mean per-DOF return.
         let dt = desired.dt;
@@ -312,11 +329,14 @@ impl Task for TballTask {
 
     fn evaluate_with_extras(&self, theta: &[f64]) -> Result<(f64, u64, Extras), LoopTaskError> {
         let s = self.swing(theta, false)?;
-        let extras = vec![
+        let mut extras = vec![
             ("distance", s.episode.distance),
             ("hit", if s.episode.hit { 1.0 } else { 0.0 }),
             ("tracking_rms", s.episode.tracking_rms),
         ];
+        if s.episode.diverged_at.is_some() {
+            extras.push(("diverged", 1.0));
+        }
         Ok((
             mean(&s.dof_returns),
             (s.desired.len() + s.episode.physics_steps) as u64,

@@ -120,7 +120,7 @@ pub struct TballConfig {
     /// Contact window (m): the ball and the arm's colliders take part in the physics only
     /// once the segment from the hand to the bat tip (our forward kinematics of the measured
     /// joint angles) comes within this distance of the ball's centre, and from then on until
-    /// the episode ends (only the hand and bat can reach the ball: the tee is more than 0.8 m
+    /// the ball's velocity has been measured (only the hand and bat can reach the ball: the tee is more than 0.8 m
     /// from the shoulder and the forearm ends 0.58 m from it). With
     /// [`ArmDynamicsKind::Native`] this is also where the arm is handed to rapier. Default
     /// 0.3 (more than 8 physics steps of the fastest bat tip before it can touch the ball);
@@ -138,9 +138,10 @@ pub struct TballConfig {
 #[serde(rename_all = "snake_case")]
 pub enum ArmDynamicsKind {
     /// Our f64 dynamics of the serial chain (composite-rigid-body mass matrix, recursive
-    /// Newton–Euler bias, rapier's time stepping) while no joint is near its limit and the
-    /// bat is outside the contact window; rapier's multibody from the first step that is
-    /// (contacts and joint limits are rapier's), to the end of the episode. About four
+    /// Newton–Euler bias, rapier's time stepping, hard stops at the position limits) while
+    /// the bat is outside the contact window; rapier's multibody from the first step it is
+    /// inside (contacts and joint limits are then rapier's) until the ball's velocity has
+    /// been measured, our dynamics again from there to the end of the swing. About four
     /// times faster than [`ArmDynamicsKind::Rapier`] per physics step.
     #[default]
     Native,

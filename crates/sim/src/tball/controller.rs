@@ -1,6 +1,8 @@
 //! The joint-space tracking controller of the episodes (see [`super::TballSim`]):
-//! `tau = clamp(M(q) (ff qdd_d + Kp (q_d - q) + Kd (qd_d - qd)), ±effort)`, recomputed every
-//! physics step from the measured state, with `Kp = omega^2` and `Kd = 2 zeta omega`.
+//! `tau = clamp(M(q) (ff qdd_d + Kp (q_d - q) + Kd (qd_d - qd)) + g(q), ±effort)`, recomputed
+//! every physics step from the measured state, with `Kp = omega^2`, `Kd = 2 zeta omega` and
+//! `g(q)` the gravity torques of our model of the arm: the whole torque, gravity
+//! compensation included, is bounded by the URDF's `<limit effort>`.
 
 use nalgebra::SVector;
 
@@ -17,6 +19,19 @@ pub(super) struct Controller {
     efforts: [f64; NUM_JOINTS],
 }
 
+/// The torques of one physics step and how they compare with the effort limits.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Command {
+    /// The applied joint torques (N m), within the effort limits.
+    pub tau: [f64; NUM_JOINTS],
+    /// Joints whose demanded torque was clamped to the limit.
+    pub saturated: usize,
+    /// Largest |tau_j| / effort_j demanded before the clamp.
+    pub demand_ratio: f64,
+    /// Largest |tau_j| / effort_j applied (≤ 1).
+    pub effort_ratio: f64,
+}
+
 impl Controller {
     /// The controller of `gains` for joints with effort limits `efforts` (N m).
     pub fn new(gains: &ControllerGains, efforts: &[f64]) -> Self {
@@ -29,14 +44,15 @@ impl Controller {
     }
 
     /// The joint torques (N m) tracking `d` from the state (q, qd) with mass matrix `mass`
-    /// (of q), and the number of joints whose torque was clamped to its effort limit.
+    /// and gravity torques `gravity` (both of q), clamped to the effort limits.
     pub fn torque(
         &self,
         mass: &Mat7,
+        gravity: &[f64; NUM_JOINTS],
         d: &Desired,
         q: &[f64; NUM_JOINTS],
         qd: &[f64; NUM_JOINTS],
-    ) -> ([f64; NUM_JOINTS], usize) {
+    ) -> Command {
         let mut acc = SVector::<f64, NUM_JOINTS>::zeros();
         for j in 0..NUM_JOINTS {
             acc[j] = self.feedforward * d.qdd[j]
@@ -44,16 +60,23 @@ impl Controller {
                 + self.kd[j] * (d.qd[j] - qd[j]);
         }
         let tau_cmd = mass * acc;
-        let mut tau = [0.0; NUM_JOINTS];
-        let mut saturated = 0;
+        let mut out = Command {
+            tau: [0.0; NUM_JOINTS],
+            saturated: 0,
+            demand_ratio: 0.0,
+            effort_ratio: 0.0,
+        };
         for j in 0..NUM_JOINTS {
-            tau[j] = tau_cmd[j];
             let limit = self.efforts[j];
-            if tau[j].abs() > limit {
-                tau[j] = tau[j].clamp(-limit, limit);
-                saturated += 1;
+            let demand = tau_cmd[j] + gravity[j];
+            out.demand_ratio = out.demand_ratio.max(demand.abs() / limit);
+            out.tau[j] = demand;
+            if demand.abs() > limit {
+                out.tau[j] = demand.clamp(-limit, limit);
+                out.saturated += 1;
             }
+            out.effort_ratio = out.effort_ratio.max(out.tau[j].abs() / limit);
         }
-        (tau, saturated)
+        out
     }
 }

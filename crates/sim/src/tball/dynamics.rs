@@ -1,5 +1,6 @@
 //! Our own f64 dynamics of the arm's serial chain, used for the free motion of an episode
-//! (everything but contacts and joint limits, which rapier's multibody handles).
+//! (everything but contacts, which rapier's multibody handles), and the gravity torques the
+//! episodes' controller compensates.
 //!
 //! Written here rather than taken from rapier because rapier's multibody (0.36) rebuilds its
 //! generalized mass matrix with dynamically sized nalgebra matrices and two LU
@@ -115,9 +116,21 @@ impl ArmDynamics {
         tau
     }
 
+    /// The gravity torques `g(q)` of the chain at `frames` under the acceleration of
+    /// gravity `gravity` (Newton–Euler at rest; `store` is scratch space): what a joint must
+    /// exert to hold the arm still.
+    pub fn gravity_torques(
+        &self,
+        frames: &[LinkFrame],
+        gravity: Vector3<f64>,
+        store: &mut Vec<(Vector3<f64>, Vector3<f64>)>,
+    ) -> [f64; NUM_JOINTS] {
+        let g = self.bias(frames, &[0.0; NUM_JOINTS], gravity, store);
+        std::array::from_fn(|j| g[j])
+    }
+
     /// One physics step (see the module documentation),
-    /// torques `tau` held; `gravity` is the acceleration of gravity felt by the links
-    /// (zero in episodes: ideal gravity compensation). `scratch.kin` must hold the
+    /// torques `tau` held; `gravity` is the acceleration of gravity felt by the links. `scratch.kin` must hold the
     /// kinematics at `q` on entry (so the first substep reuses the mass matrix the
     /// controller used); on return it holds those of the last substep's start. Returns
     /// false if the mass matrix stopped being positive definite (a diverged state).

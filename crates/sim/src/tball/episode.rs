@@ -1,6 +1,12 @@
 //! One episode: the arm tracks a desired trajectory from the initial configuration, the
 //! ball is watched once the bat comes near, and the result is measured (and optionally
 //! recorded for drawing).
+//!
+//! The arm feels gravity; the controller compensates it from our model, and its whole
+//! torque is clamped to the URDF's effort limits ([`super::controller`]); the joints'
+//! speeds and positions are held within the URDF's limits by the stepper
+//! ([`super::stepper`]). A swing whose simulation diverges (a non-finite state, anywhere in
+//! the swing) is a miss ([`Episode::diverged_at`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -20,23 +26,33 @@ pub struct EpisodeOptions {
     /// lands ([`Recording::flight`]).
     pub record: bool,
     /// Stop as soon as the ball's velocity has been measured (after the hit), unless
-    /// `record`. Default true. The result (hit, velocity, distance) is the same either way;
-    /// only the tracking statistics cover less of the swing.
+    /// `record`. Default false: the rest of the swing is simulated (by our dynamics, the
+    /// ball out of the physics, [`super::ArmDynamicsKind::Native`]) so that a swing that
+    /// diverges after the hit is a miss too, and the tracking and limit statistics cover
+    /// the whole swing. With true the episode is faster, the same when nothing diverges
+    /// after the release, but such a divergence goes unseen.
     pub stop_after_release: bool,
     /// Keep simulating after the swing until the ball reaches the ground (or
     /// `max_flight_time` passes) and report the simulated landing point. Default false.
     pub simulate_flight: bool,
     /// Limit (s) of the extra flight simulation. Default 5.
     pub max_flight_time: f64,
+    /// Test hook: the state turns non-finite after this physics step, as a diverging
+    /// simulation's would (within the limits the arm's own physics hardly diverge, so the
+    /// tests of what a divergence does inject one). Default `None`.
+    #[doc(hidden)]
+    #[serde(skip)]
+    pub diverge_after_step: Option<usize>,
 }
 
 impl Default for EpisodeOptions {
     fn default() -> Self {
         Self {
             record: false,
-            stop_after_release: true,
+            stop_after_release: false,
             simulate_flight: false,
             max_flight_time: 5.0,
+            diverge_after_step: None,
         }
     }
 }
@@ -44,7 +60,8 @@ impl Default for EpisodeOptions {
 /// Result of one episode.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Episode {
-    /// True if an arm collider (normally the bat) touched the ball.
+    /// True if an arm collider (normally the bat) touched the ball (false if the simulation
+    /// diverged: a miss).
     pub hit: bool,
     /// Time of the first contact (s).
     pub hit_time: Option<f64>,
@@ -57,7 +74,8 @@ pub struct Episode {
     pub release_position: Option<[f64; 3]>,
     /// Time (s) of that instant.
     pub release_time: Option<f64>,
-    /// p_x of Eq. 53: ballistic landing x minus the tee's x (m); 0 when not hit. Signed.
+    /// p_x of Eq. 53: ballistic landing x minus the tee's x (m); 0 when not hit or when the
+    /// simulation diverged. Signed.
     pub distance: f64,
     /// Landing x minus the tee's x from the simulated flight (only with
     /// [`EpisodeOptions::simulate_flight`]).
@@ -72,9 +90,33 @@ pub struct Episode {
     /// Number of (physics step, joint) pairs at which the torque hit the effort limit.
     pub saturated: usize,
     /// Largest joint speed over the simulated swing relative to the joint's URDF velocity
-    /// limit (`max |qd_j| / velocity_j`; the limits are not enforced, so above 1 the swing
-    /// asks more of the arm than its URDF allows).
+    /// limit (`max |qd_j| / velocity_j`, at the start of every physics step; ≤ 1: the
+    /// limit is enforced).
     pub speed_ratio: f64,
+    /// Largest applied joint torque relative to the joint's URDF effort limit
+    /// (`max |tau_j| / effort_j`, gravity compensation included; ≤ 1: the limit is
+    /// enforced).
+    #[serde(default)]
+    pub effort_ratio: f64,
+    /// Largest torque the controller demanded before the clamp, relative to the limit
+    /// (above 1: the effort limit shaped the swing).
+    #[serde(default)]
+    pub effort_demand: f64,
+    /// Largest excursion of a joint beyond its URDF position limit (rad; 0: the hard stops
+    /// hold them in both arm dynamics).
+    #[serde(default)]
+    pub position_excess: f64,
+    /// Physics steps after which a joint was slowed to its velocity limit.
+    #[serde(default)]
+    pub speed_clamps: usize,
+    /// Physics steps after which a joint was put back on a position stop.
+    #[serde(default)]
+    pub stop_steps: usize,
+    /// Time (s) of the physics step at which the simulation diverged (a non-finite state):
+    /// the swing is then a miss (`hit` false, `distance` 0), the episode ends there, and
+    /// `contact` and `release` keep what was seen before.
+    #[serde(default)]
+    pub diverged_at: Option<f64>,
     /// Physics steps simulated.
     pub physics_steps: usize,
     /// Of those, the steps rapier's multibody moved the arm (the others: our dynamics,
@@ -92,7 +134,6 @@ impl TballSim {
             desired,
             &EpisodeOptions {
                 record,
-                stop_after_release: !record,
                 ..Default::default()
             },
         )
@@ -108,8 +149,14 @@ impl TballSim {
         let mut run = EpisodeRun::new(self, desired, options);
         let steps = run.swing_steps + run.flight_steps;
         for step in 0..steps {
-            if !run.physics_step(step)? {
-                break;
+            match run.physics_step(step) {
+                Ok(true) => {}
+                Ok(false) => break,
+                Err(TballError::Diverged { .. }) => {
+                    run.diverged_at = Some(step as f64 * self.config.physics_dt);
+                    break;
+                }
+                Err(e) => return Err(e),
             }
         }
         Ok(run.finish())
@@ -124,20 +171,26 @@ struct Tracking {
     count: usize,
     saturated: usize,
     speed_ratio: f64,
+    effort_ratio: f64,
+    effort_demand: f64,
+    position_excess: f64,
 }
 
 impl Tracking {
-    /// Adds the state (q, qd) against the desired angles `q_d`; `velocities`: the joints'
-    /// velocity limits.
+    /// Adds the state (q, qd) against the desired angles `q_d`; `velocities` and `limits`:
+    /// the joints' velocity and position limits.
     fn observe(
         &mut self,
         q: &[f64; NUM_JOINTS],
         qd: &[f64; NUM_JOINTS],
         q_d: &[f64; NUM_JOINTS],
         velocities: &[f64],
+        limits: &[(f64, f64)],
     ) {
         for j in 0..NUM_JOINTS {
             self.speed_ratio = self.speed_ratio.max(qd[j].abs() / velocities[j]);
+            let (lo, hi) = limits[j];
+            self.position_excess = self.position_excess.max(lo - q[j]).max(q[j] - hi);
             let e = q_d[j] - q[j];
             self.sq_err[j] += e * e;
             self.max_err = self.max_err.max(e.abs());
@@ -164,8 +217,18 @@ struct EpisodeRun<'a> {
     watch: BallWatch,
     tracking: Tracking,
     recording: Option<Recording>,
-    /// Whether the ball and the arm's colliders take part in the physics.
+    /// Whether the ball and the arm's colliders have been let into the physics.
     ball_in: bool,
+    /// Whether the ball's release has been acted on (the arm handed back to our dynamics).
+    released: bool,
+    /// Whether the ball left the physics at the release (then the recording draws it on
+    /// its ballistic flight).
+    ball_out: bool,
+    /// Gravity (m/s^2) of the links, felt in both arm dynamics and compensated by the
+    /// controller.
+    gravity: nalgebra::Vector3<f64>,
+    /// When the simulation diverged (s).
+    diverged_at: Option<f64>,
     swing_steps: usize,
     flight_steps: usize,
     steps_done: usize,
@@ -196,6 +259,11 @@ impl<'a> EpisodeRun<'a> {
             shapes: sim.world.shapes.clone(),
         });
         let mut world = sim.world.template();
+        // The arm feels gravity (the template's links do not: the ball settles alone).
+        for &h in &sim.world.link_bodies {
+            world.bodies[h].set_gravity_scale(1.0, false);
+        }
+        let gravity = nalgebra::Vector3::new(0.0, 0.0, -cfg.gravity);
         // The ball and the arm colliders wait outside the physics until the hand or bat
         // comes within `contact_window` of the ball (see `TballConfig::contact_window`).
         let ball_in = !cfg.contact_window.is_finite();
@@ -206,21 +274,25 @@ impl<'a> EpisodeRun<'a> {
             sim,
             desired,
             options: *options,
-            // Episodes feel no gravity in our dynamics: ideal gravity compensation.
-            stepper: Stepper::new(sim, world, Default::default(), true),
+            stepper: Stepper::new(sim, world, gravity, true),
             controller: Controller::new(&cfg.gains, &sim.model.efforts),
             watch: BallWatch::new(sim, swing_steps, options.simulate_flight),
             tracking: Tracking::default(),
             recording,
             ball_in,
+            released: false,
+            ball_out: false,
+            gravity,
+            diverged_at: None,
             swing_steps,
             flight_steps,
             steps_done: 0,
         }
     }
 
-    /// Physics step `step`: measure, maybe hand the arm over and let the ball in, track,
-    /// step, watch the ball. Returns whether the episode goes on.
+    /// Physics step `step`: measure, maybe hand the arm over and let the ball in (or, after
+    /// the release, hand it back and take the ball out), track, step, watch the ball.
+    /// Returns whether the episode goes on.
     fn physics_step(&mut self, step: usize) -> Result<bool, TballError> {
         let sim = self.sim;
         let cfg = &sim.config;
@@ -238,25 +310,45 @@ impl<'a> EpisodeRun<'a> {
             self.ball_in = true;
             sim.world.set_ball_in_world(self.stepper.world_mut(), true);
         }
+        if !self.released && self.watch.release.is_some() && !self.options.simulate_flight {
+            // The ball's velocity is measured: nothing the arm does from now on changes the
+            // result, so our dynamics finish the swing (to see it stay finite and within
+            // its limits), the ball out of the physics.
+            self.released = true;
+            if self.stepper.hand_back(&q, &qd) {
+                self.ball_out = true;
+                sim.world.set_ball_in_world(self.stepper.world_mut(), false);
+            }
+        }
         if in_swing {
-            self.tracking.observe(&q, &qd, &d.q, &sim.model.velocities);
+            self.tracking
+                .observe(&q, &qd, &d.q, &sim.model.velocities, &sim.model.limits);
         }
         if let Some(rec) = self.recording.as_mut()
             && step.is_multiple_of(cfg.substeps())
             && in_swing
         {
             let native = self.stepper.is_native();
-            record_frame(sim, self.stepper.world(), native, rec, t, (q, qd), &d);
+            let ball = self.ball_out.then(|| ballistic_ball(cfg, &self.watch, t));
+            record_frame(sim, self.stepper.world(), native, rec, t, (q, qd), &d, ball);
         }
-        let (tau, saturated) = self
-            .controller
-            .torque(&self.stepper.kinematics().mass, &d, &q, &qd);
+        let gravity = self.stepper.gravity_torques(self.gravity);
+        let mass = self.stepper.kinematics().mass;
+        let cmd = self.controller.torque(&mass, &gravity, &d, &q, &qd);
         if in_swing {
-            self.tracking.saturated += saturated;
+            let t = &mut self.tracking;
+            t.saturated += cmd.saturated;
+            t.effort_ratio = t.effort_ratio.max(cmd.effort_ratio);
+            t.effort_demand = t.effort_demand.max(cmd.demand_ratio);
         }
         self.steps_done = step + 1;
         let native = self.stepper.is_native();
-        self.stepper.step(&tau, step)?;
+        self.stepper.step(&cmd.tau, step)?;
+        if self.options.diverge_after_step == Some(step) {
+            let (mut q, qd) = self.stepper.state();
+            q[0] = f64::NAN;
+            self.stepper.set_state(&q, &qd);
+        }
         let done_swing = step + 1 >= self.swing_steps;
         if native {
             // Nothing touched the ball yet (it rests out of the physics), so the episode
@@ -280,12 +372,19 @@ impl<'a> EpisodeRun<'a> {
         let cfg = &sim.config;
         let end = self.steps_done as f64 * cfg.physics_dt;
         let release = self.watch.release;
+        let diverged = self.diverged_at.is_some();
         if let Some(rec) = self.recording.as_mut() {
-            let state = self.stepper.state();
-            let d = self.desired.sample(end);
-            let native = self.stepper.is_native();
-            record_frame(sim, self.stepper.world(), native, rec, end, state, &d);
-            if let Some(r) = &release {
+            // A diverged state is not drawn: the recording ends with its last finite frame.
+            if !diverged {
+                let state = self.stepper.state();
+                let d = self.desired.sample(end);
+                let native = self.stepper.is_native();
+                let ball = self.ball_out.then(|| ballistic_ball(cfg, &self.watch, end));
+                record_frame(sim, self.stepper.world(), native, rec, end, state, &d, ball);
+            }
+            if let Some(r) = &release
+                && !diverged
+            {
                 rec.flight = ballistic_flight(
                     r.position,
                     r.velocity,
@@ -305,20 +404,31 @@ impl<'a> EpisodeRun<'a> {
             None => 0.0,
         };
         let contact = self.watch.contact;
+        let (speed_clamps, stop_steps) = self.stepper.limit_counts();
         Episode {
-            hit: contact.is_some(),
+            hit: contact.is_some() && !diverged,
             hit_time: contact.as_ref().map(|c| c.time),
             contact,
             ball_velocity: release.map(|r| r.velocity),
             release_position: release.map(|r| r.position),
             release_time: release.map(|r| r.time),
-            distance: if distance.is_finite() { distance } else { 0.0 },
+            distance: if distance.is_finite() && !diverged {
+                distance
+            } else {
+                0.0
+            },
             simulated_distance: self.watch.simulated_distance,
             tracking_rms: rms,
             tracking_max: self.tracking.max_err,
             tracking_rms_per_joint: per_joint,
             saturated: self.tracking.saturated,
             speed_ratio: self.tracking.speed_ratio,
+            effort_ratio: self.tracking.effort_ratio,
+            effort_demand: self.tracking.effort_demand,
+            position_excess: self.tracking.position_excess.max(0.0),
+            speed_clamps,
+            stop_steps,
+            diverged_at: self.diverged_at,
             physics_steps: self.steps_done,
             rapier_steps: self.stepper.rapier_steps(),
             recording: self.recording,
@@ -326,8 +436,33 @@ impl<'a> EpisodeRun<'a> {
     }
 }
 
+/// The ball's pose at time `t` on its ballistic flight from the release (resting where it
+/// lands), for a ball taken out of the physics at the release.
+fn ballistic_ball(cfg: &super::TballConfig, watch: &BallWatch, t: f64) -> RecPose {
+    let r = watch
+        .release
+        .expect("the ball leaves the physics at its release");
+    let land = super::ballistic_landing_time(r.position, r.velocity, cfg.gravity, cfg.ground_z);
+    let mut tau = (t - r.time).max(0.0);
+    if land.is_finite() {
+        tau = tau.min(land.max(0.0));
+    }
+    let [x, y, z] = r.position;
+    let [vx, vy, vz] = r.velocity;
+    RecPose {
+        translation: [
+            x + vx * tau,
+            y + vy * tau,
+            z + vz * tau - 0.5 * cfg.gravity * tau * tau,
+        ],
+        rotation: [0.0, 0.0, 0.0, 1.0],
+    }
+}
+
 /// Records one frame; `native`: the arm's poses follow from our forward kinematics of
-/// `measured` (rapier's bodies then still hold the initial configuration).
+/// `measured` (rapier's bodies then hold the initial configuration, or the pose of the
+/// release); `ball`: the ball's pose if it is not rapier's.
+#[allow(clippy::too_many_arguments)]
 fn record_frame(
     sim: &TballSim,
     world: &rapier3d::prelude::PhysicsWorld,
@@ -336,6 +471,7 @@ fn record_frame(
     t: f64,
     measured: ([f64; NUM_JOINTS], [f64; NUM_JOINTS]),
     desired: &Desired,
+    ball: Option<RecPose>,
 ) {
     let arm = &sim.world;
     rec.times.push(t);
@@ -353,7 +489,7 @@ fn record_frame(
     };
     rec.link_poses.push(poses);
     rec.ball
-        .push(RecPose::from_rapier(world.bodies[arm.ball_body].position()));
+        .push(ball.unwrap_or_else(|| RecPose::from_rapier(world.bodies[arm.ball_body].position())));
     rec.joint_positions.push(measured.0);
     rec.joint_velocities.push(measured.1);
     rec.desired_positions.push(desired.q);

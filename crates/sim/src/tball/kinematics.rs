@@ -35,7 +35,7 @@ pub(crate) struct ArmModel {
     /// Effort limits (N m) of the 7 revolute joints.
     pub efforts: Vec<f64>,
     /// Velocity limits (rad/s) of the 7 revolute joints (infinite where the URDF gives none
-    /// or a non-positive one). Not enforced; [`super::Episode::speed_ratio`] reports them.
+    /// or a non-positive one): enforced by the episodes' speed clamp (`stepper.rs`).
     pub velocities: Vec<f64>,
     /// Name of the bat link.
     pub bat_link: String,

@@ -17,10 +17,12 @@ pub struct ArmMotion {
     pub qd0: [f64; NUM_JOINTS],
     /// Number of physics steps to simulate.
     pub steps: usize,
-    /// Whether the links feel gravity (false: ideal gravity compensation, as in episodes).
+    /// Whether the links feel gravity (as in episodes; false: weightless links).
     pub gravity: bool,
-    /// Whether the URDF joint limits are enforced (as in episodes). With false the joints
-    /// move freely, which isolates the unconstrained dynamics.
+    /// Whether the URDF's position and velocity limits are enforced (as in episodes: speed
+    /// clamped and hard stops after each physics step; rapier's limit constraints within
+    /// it). With false the joints move freely, which isolates the
+    /// unconstrained dynamics.
     pub joint_limits: bool,
 }
 
@@ -54,8 +56,9 @@ impl TballSim {
     /// ([`super::TballConfig::arm_dynamics`]): the same chain, joint damping
     /// ([`super::TballConfig::joint_damping`]) and integrator (semi-implicit Euler over
     /// `solver_iterations` substeps with implicit damping; rapier's multibody also linearises
-    /// the Coriolis term implicitly), and the same hand-over to rapier near a joint limit. With `motion.gravity`
-    /// false the links feel no gravity, as in the episodes (ideal gravity compensation);
+    /// the Coriolis term implicitly), and the same limits (`motion.joint_limits`). With
+    /// `motion.gravity` false the links feel no gravity (the episodes' links do, and their
+    /// controller compensates it within the effort limits);
     /// with true they fall under [`super::TballConfig::gravity`]. Used to cross-check the
     /// dynamics against another simulator (`tests/mujoco_crosscheck.py`).
     pub fn arm_motion(
@@ -112,7 +115,6 @@ impl TballSim {
             if k == motion.steps {
                 break;
             }
-            stepper.hand_over_if(false, &q, &qd);
             stepper.step(&torque(k, t, &q, &qd), k)?;
         }
         Ok(out)
@@ -171,26 +173,56 @@ mod tests {
         assert!(worst < 1e-3, "{worst} rad");
     }
 
-    /// A joint driven into its limit is handed to rapier, whose limit holds it.
+    /// A joint driven into its limit stops at it (a hard stop) and a joint driven past its
+    /// velocity limit is slowed to it, in our dynamics and in rapier's multibody.
     #[test]
-    fn a_joint_limit_hands_the_arm_to_rapier() {
-        let sim = TballSim::from_urdf_str(ARM7_URDF, TballConfig::default()).unwrap();
-        let (lo, hi) = sim.model.limits[3];
-        let mut q0 = sim.initial_q;
-        q0[3] = hi - 0.05;
-        let mut qd0 = [0.0; NUM_JOINTS];
-        qd0[3] = 5.0;
-        let motion = ArmMotion {
-            q0,
-            qd0,
-            steps: 200,
-            gravity: false,
-            joint_limits: true,
-        };
-        let traj = sim
-            .arm_motion(&motion, |_, _, _, _| [0.0; NUM_JOINTS])
-            .unwrap();
-        let top = traj.q.iter().map(|q| q[3]).fold(f64::MIN, f64::max);
-        assert!(top <= hi + 0.02 && top > hi - 0.01, "{lo} {hi} {top}");
+    fn the_limits_hold_in_both_arm_dynamics() {
+        for kind in [ArmDynamicsKind::Native, ArmDynamicsKind::Rapier] {
+            let config = TballConfig {
+                arm_dynamics: kind,
+                ..TballConfig::default()
+            };
+            let sim = TballSim::from_urdf_str(ARM7_URDF, config).unwrap();
+            let (lo, hi) = sim.model.limits[3];
+            let mut q0 = sim.initial_q;
+            q0[3] = hi - 0.05;
+            let mut qd0 = [0.0; NUM_JOINTS];
+            qd0[3] = 5.0;
+            let motion = ArmMotion {
+                q0,
+                qd0,
+                steps: 200,
+                gravity: false,
+                joint_limits: true,
+            };
+            let traj = sim
+                .arm_motion(&motion, |_, _, _, _| [0.0; NUM_JOINTS])
+                .unwrap();
+            let top = traj.q.iter().map(|q| q[3]).fold(f64::MIN, f64::max);
+            let tol = if kind == ArmDynamicsKind::Native {
+                0.0
+            } else {
+                0.02
+            };
+            assert!(
+                top <= hi + tol && top > hi - 0.01,
+                "{kind:?} {lo} {hi} {top}"
+            );
+            // 15 N m on the light wrist (20 rad/s limit) from rest: far past the limit
+            // without the clamp.
+            let mut push = [0.0; NUM_JOINTS];
+            push[4] = 15.0;
+            let fast = ArmMotion {
+                q0: sim.initial_q,
+                qd0: [0.0; NUM_JOINTS],
+                steps: 40,
+                gravity: false,
+                joint_limits: true,
+            };
+            let traj = sim.arm_motion(&fast, |_, _, _, _| push).unwrap();
+            let v = sim.model.velocities[4];
+            let top = traj.qd.iter().map(|qd| qd[4].abs()).fold(0.0, f64::max);
+            assert!(top <= v && top > 0.99 * v, "{kind:?} {top} {v}");
+        }
     }
 }

@@ -21,14 +21,22 @@ use super::{ArmDynamicsKind, JointTrajectory, NUM_JOINTS, TballConfig, TballErro
 /// * The arm is a rapier multibody (reduced coordinates) with a fixed root; contacts between
 ///   its own links are disabled. With [`ArmDynamicsKind::Native`] (the default) our own f64
 ///   dynamics of the chain (`src/tball/dynamics.rs`, rapier's time stepping) move it until the
-///   bat enters the contact window around the ball or a joint comes near its limit; from
-///   that physics step on rapier's multibody does, started from our state. Outside the
-///   window nothing can touch the arm, so the hand-over changes only the integrator's
-///   rounding and its linearised Coriolis term (BENCHMARKS §3.3 measures the difference). Arm links have `gravity_scale = 0`: this is exactly the
-///   gravity term of an inverse-dynamics controller (ideal gravity compensation).
+///   bat enters the contact window around the ball; from that physics step on rapier's
+///   multibody does, started from our state, until the ball's velocity has been measured;
+///   then our dynamics again (the ball out of the physics) to the end of the swing. Outside
+///   the window nothing can touch the arm, so the hand-over changes only the integrator's
+///   rounding and its linearised Coriolis term (BENCHMARKS §3.3 measures the difference).
+///   The links feel gravity in both.
+/// * Limits (`src/tball/stepper.rs`), the URDF's as physics: the controller's whole torque,
+///   gravity compensation included, is clamped to `<limit effort>`; after each physics step
+///   a joint faster than `<limit velocity>` is slowed to it (a velocity-limited drive) and a
+///   joint past `<limit lower/upper>` is put back on it, its velocity into the stop removed
+///   (a hard stop; rapier's limit constraints also act within its steps). The same model
+///   as the skill runner's (`crate::chain`).
 /// * Tracking controller (explicit, recomputed every physics step from the measured state):
-///   `tau = clamp(M(q) (ff qdd_d + Kp (q_d - q) + Kd (qd_d - qd)), ±effort)` with `M(q)` the
-///   joint-space inertia matrix of the URDF model (our composite-rigid-body computation),
+///   `tau = clamp(M(q) (ff qdd_d + Kp (q_d - q) + Kd (qd_d - qd)) + g(q), ±effort)` with
+///   `M(q)` the joint-space inertia matrix and `g(q)` the gravity torques of the URDF model
+///   (our composite-rigid-body and Newton–Euler computations),
 ///   `Kp = omega^2`, `Kd = 2 zeta omega` ([`super::ControllerGains`]) and `ff` the fraction of
 ///   the desired acceleration fed forward. Coriolis and centrifugal terms are not
 ///   compensated. Applied as equal and opposite torques on the joint's two links.
@@ -38,6 +46,8 @@ use super::{ArmDynamicsKind, JointTrajectory, NUM_JOINTS, TballConfig, TballErro
 ///   the bat enters the contact window).
 /// * The episode runs `episode_duration`; the ball's velocity is measured `release_delay`
 ///   after the last contact with the arm, and p_x follows from [`super::ballistic_landing_x`].
+///   A swing whose simulation diverges (a non-finite state) anywhere in it is a miss
+///   ([`super::Episode::diverged_at`]).
 pub struct TballSim {
     pub(super) config: TballConfig,
     pub(super) model: ArmModel,
@@ -48,8 +58,11 @@ pub struct TballSim {
     pub(super) world: ArmWorld,
     urdf: String,
     urdf_path: Option<PathBuf>,
-    /// Our dynamics of the chain, if every link of the multibody is on it.
-    dynamics: Option<ArmDynamics>,
+    /// Our dynamics of the chain (its gravity torques feed the controller).
+    dynamics: ArmDynamics,
+    /// Whether every link of the multibody is on the chain (then our dynamics can move
+    /// the arm).
+    chain_complete: bool,
     /// Per link (order of [`TballSim::link_names`]): its index among
     /// [`ArmModel::link_poses`].
     pub(super) chain_index: Vec<usize>,
@@ -105,14 +118,13 @@ impl TballSim {
             .iter()
             .filter_map(|n| model.link_names.iter().position(|c| c == n))
             .collect();
-        let dynamics = (chain_index.len() == world.link_names.len()).then(|| {
-            ArmDynamics::new(
-                model.clone(),
-                config.joint_damping,
-                config.physics_dt,
-                config.solver_iterations,
-            )
-        });
+        let chain_complete = chain_index.len() == world.link_names.len();
+        let dynamics = ArmDynamics::new(
+            model.clone(),
+            config.joint_damping,
+            config.physics_dt,
+            config.solver_iterations,
+        );
         Ok(Self {
             config,
             model,
@@ -123,6 +135,7 @@ impl TballSim {
             urdf: urdf.to_string(),
             urdf_path: None,
             dynamics,
+            chain_complete,
             chain_index,
         })
     }
@@ -130,9 +143,15 @@ impl TballSim {
     /// Our dynamics, if they move the arm in this configuration.
     pub(super) fn native_dynamics(&self) -> Option<&ArmDynamics> {
         match self.config.arm_dynamics {
-            ArmDynamicsKind::Native => self.dynamics.as_ref(),
-            ArmDynamicsKind::Rapier => None,
+            ArmDynamicsKind::Native if self.chain_complete => Some(&self.dynamics),
+            _ => None,
         }
+    }
+
+    /// Our dynamics of the chain, whoever moves the arm (for the controller's gravity
+    /// compensation).
+    pub(super) fn chain_dynamics(&self) -> &ArmDynamics {
+        &self.dynamics
     }
 
     /// The configuration (validated).

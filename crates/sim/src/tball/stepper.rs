@@ -1,8 +1,20 @@
 //! One physics step of the arm, whoever moves it: our dynamics ([`super::dynamics`]) while
 //! nothing can touch the arm, rapier's multibody from the hand-over on (the bat in the
-//! contact window, or a joint near its limit). Episodes and [`super::TballSim::arm_motion`]
-//! both step through here, so the hand-over is written once.
-
+//! contact window) until the ball's velocity has been measured, when an episode may hand the
+//! arm back to our dynamics. Episodes and [`super::TballSim::arm_motion`] both step through
+//! here, so the hand-over and the limits are written once.
+//!
+//! # Limits (with `limits` on, as in every episode)
+//! * **velocity**: a velocity-limited drive: after each physics step a joint faster than its
+//!   `<limit velocity>` is slowed to it (a clamp, not a torque–speed envelope: the URDF gives
+//!   no motor constant to shape an envelope with, and a clamp holds the limit exactly in
+//!   discrete time), in our dynamics and in rapier's multibody alike; the same model as
+//!   the skill runner's (`crate::chain`).
+//! * **position**: hard stops: after each physics step a joint past `<limit lower/upper>` is
+//!   put back on it and its velocity into the stop removed (an inelastic stop), in our
+//!   dynamics and in rapier's multibody (whose own joint-limit constraints act within the
+//!   step and leave a few milliradians for the stop to take back).
+//! * **effort**: the controller's ([`super::controller`]).
 use nalgebra::Vector3;
 use rapier3d::prelude::PhysicsWorld;
 
@@ -32,19 +44,26 @@ pub(super) struct Stepper<'a> {
     fresh: bool,
     /// Gravity felt by the links in our dynamics (rapier's is set on the world).
     gravity: Vector3<f64>,
-    /// Whether the joint limits are enforced (then a joint near one hands the arm over).
-    joint_limits: bool,
+    /// Whether the velocity and position limits are enforced.
+    limits: bool,
+    /// Scratch space of the controller's gravity torques.
+    gravity_store: Vec<(Vector3<f64>, Vector3<f64>)>,
     rapier_steps: usize,
+    /// Physics steps after which a joint was slowed to its velocity limit.
+    speed_clamps: usize,
+    /// Physics steps after which a joint was put back on a position stop.
+    stop_steps: usize,
 }
 
 impl<'a> Stepper<'a> {
     /// Steps `world` (a copy of `sim`'s template, the arm at rest in the initial
-    /// configuration) with `sim`'s arm dynamics; `gravity` is what our dynamics' links feel.
+    /// configuration) with `sim`'s arm dynamics; `gravity` is what our dynamics' links feel;
+    /// `limits`: enforce the velocity and position limits.
     pub fn new(
         sim: &'a TballSim,
         world: PhysicsWorld,
         gravity: Vector3<f64>,
-        joint_limits: bool,
+        limits: bool,
     ) -> Self {
         let native = sim.native_dynamics().map(|dynamics| Native {
             dynamics,
@@ -59,8 +78,11 @@ impl<'a> Stepper<'a> {
             scratch: StepScratch::default(),
             fresh: false,
             gravity,
-            joint_limits,
+            limits,
+            gravity_store: Vec::new(),
             rapier_steps: 0,
+            speed_clamps: 0,
+            stop_steps: 0,
         }
     }
 
@@ -126,33 +148,56 @@ impl<'a> Stepper<'a> {
         self.rapier_steps
     }
 
+    /// Physics steps after which a joint was slowed to its velocity limit, and those after
+    /// which one was put back on a position stop.
+    pub fn limit_counts(&self) -> (usize, usize) {
+        (self.speed_clamps, self.stop_steps)
+    }
+
+    /// The gravity torques of our model at the joint angles [`Self::measure`] returned,
+    /// under the links' gravity `gravity` (the controller's compensation).
+    pub fn gravity_torques(&mut self, gravity: Vector3<f64>) -> [f64; NUM_JOINTS] {
+        let sim = self.sim;
+        let mut store = std::mem::take(&mut self.gravity_store);
+        let g =
+            sim.chain_dynamics()
+                .gravity_torques(&self.kinematics().frames, gravity, &mut store);
+        self.gravity_store = store;
+        g
+    }
+
     /// The hand-over: from now on rapier's multibody moves the arm, started from our state
-    /// (q, qd), if `now` or (with the joint limits enforced) a joint is near its limit.
+    /// (q, qd), if `now`.
     pub fn hand_over_if(&mut self, now: bool, q: &[f64; NUM_JOINTS], qd: &[f64; NUM_JOINTS]) {
-        if self.native.is_some() && (now || (self.joint_limits && self.near_limit(q, qd))) {
+        if self.native.is_some() && now {
             self.sim.world.load_arm_state(&mut self.world, q, qd);
             self.native = None;
         }
     }
 
-    /// Whether a joint of state (q, qd) is within two physics steps (plus a milliradian)
-    /// of a limit, where rapier's limit constraints must take over.
-    fn near_limit(&self, q: &[f64; NUM_JOINTS], qd: &[f64; NUM_JOINTS]) -> bool {
-        let dt = self.sim.config.physics_dt;
-        q.iter()
-            .zip(qd)
-            .zip(&self.sim.model.limits)
-            .any(|((&q, &v), &(lo, hi))| {
-                let margin = 2.0 * v.abs() * dt + 1e-3;
-                q - lo < margin || hi - q < margin
-            })
+    /// The hand-back: from now on our dynamics move the arm again, from rapier's state
+    /// (q, qd), if they can ([`TballSim::native_dynamics`]; rapier keeps it otherwise).
+    /// Returns whether they took it. rapier's bodies keep their last pose.
+    pub fn hand_back(&mut self, q: &[f64; NUM_JOINTS], qd: &[f64; NUM_JOINTS]) -> bool {
+        if self.native.is_none()
+            && let Some(dynamics) = self.sim.native_dynamics()
+        {
+            self.native = Some(Native {
+                dynamics,
+                q: *q,
+                qd: *qd,
+            });
+            self.fresh = false;
+        }
+        self.native.is_some()
     }
 
-    /// Physics step `step` with the joint torques `tau` (N m) held over it.
+    /// Physics step `step` with the joint torques `tau` (N m) held over it, then the limits.
     pub fn step(&mut self, tau: &[f64; NUM_JOINTS], step: usize) -> Result<(), TballError> {
+        let model = &self.sim.model;
         if let Some(n) = self.native.as_mut() {
             if !self.fresh {
-                self.scratch.kin.update(&self.sim.model, &n.q);
+                self.scratch.kin.update(model, &n.q);
             }
             self.fresh = false;
             if !n
@@ -161,12 +206,39 @@ impl<'a> Stepper<'a> {
             {
                 return Err(TballError::Diverged { step });
             }
+            if self.limits {
+                let (mut clamped, mut stopped) = (false, false);
+                for j in 0..NUM_JOINTS {
+                    let (v, (lo, hi)) = (model.velocities[j], model.limits[j]);
+                    if n.qd[j].abs() > v {
+                        n.qd[j] = v.copysign(n.qd[j]);
+                        clamped = true;
+                    }
+                    if n.q[j] < lo || n.q[j] > hi {
+                        n.q[j] = n.q[j].clamp(lo, hi);
+                        if (n.q[j] == lo && n.qd[j] < 0.0) || (n.q[j] == hi && n.qd[j] > 0.0) {
+                            n.qd[j] = 0.0;
+                        }
+                        stopped = true;
+                    }
+                }
+                self.speed_clamps += usize::from(clamped);
+                self.stop_steps += usize::from(stopped);
+            }
             return Ok(());
         }
         self.sim.world.apply_joint_torques(&mut self.world, tau);
         self.world.step();
         self.rapier_steps += 1;
         self.fresh = false;
+        if self.limits {
+            let (clamped, stopped) =
+                self.sim
+                    .world
+                    .enforce_limits(&mut self.world, &model.velocities, &model.limits);
+            self.speed_clamps += usize::from(clamped);
+            self.stop_steps += usize::from(stopped);
+        }
         Ok(())
     }
 }

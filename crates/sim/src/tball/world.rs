@@ -377,6 +377,69 @@ impl ArmWorld {
         }
     }
 
+    /// The limits of the episodes on the arm of `world`, after a physics step: every joint
+    /// faster than its velocity limit (`velocities`, rad/s) is slowed to it (the
+    /// velocity-limited drive; rapier computes the links' velocities from these at the
+    /// start of the next step), and every joint rapier's limit constraint let past its
+    /// position limit (`limits`, rad) is put back on it, its velocity into the stop removed
+    /// (the hard stop of our dynamics). In f32 the limits are rounded inwards, so the
+    /// clamped values never exceed them. Returns whether a joint was slowed and whether one
+    /// was stopped.
+    pub fn enforce_limits(
+        &self,
+        world: &mut PhysicsWorld,
+        velocities: &[f64],
+        limits: &[(f64, f64)],
+    ) -> (bool, bool) {
+        let (mut clamped, mut stopped) = (false, false);
+        let Some(mb) = world.multibody_joints.get_multibody_mut(self.multibody) else {
+            return (false, false);
+        };
+        let inward = |x: f64, up: bool| -> Real {
+            let r = x as Real;
+            match (up, f64::from(r) > x, f64::from(r) < x) {
+                (true, true, _) => r.next_down(),
+                (false, _, true) => r.next_up(),
+                _ => r,
+            }
+        };
+        let mut disp: Vec<Real> = Vec::new();
+        for j in 0..NUM_JOINTS {
+            let dof = self.joint_dofs[j];
+            let Some(q) = mb.link(self.joint_links[j]).map(|l| l.joint.coords()[3]) else {
+                continue;
+            };
+            let mut v = mb.generalized_velocity_mut();
+            let Some(x) = v.get_mut(dof) else { continue };
+            let limit = inward(velocities[j], true);
+            if x.abs() > limit {
+                *x = limit.copysign(*x);
+                clamped = true;
+            }
+            let (lo, hi) = (inward(limits[j].0, false), inward(limits[j].1, true));
+            let stop = if q < lo {
+                *x = x.max(0.0);
+                lo
+            } else if q > hi {
+                *x = x.min(0.0);
+                hi
+            } else {
+                continue;
+            };
+            if disp.is_empty() {
+                disp = vec![0.0; mb.ndofs()];
+            }
+            disp[dof] = stop - q;
+            stopped = true;
+        }
+        if stopped {
+            mb.apply_displacements(&disp);
+            mb.forward_kinematics(&world.bodies, false);
+            mb.update_rigid_bodies(&mut world.bodies, true);
+        }
+        (clamped, stopped)
+    }
+
     /// The joint angles and velocities of the arm of `world` (NaN where rapier has none).
     pub fn joint_state(&self, world: &PhysicsWorld) -> ([f64; NUM_JOINTS], [f64; NUM_JOINTS]) {
         let mut q = [f64::NAN; NUM_JOINTS];
