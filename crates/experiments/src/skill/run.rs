@@ -29,13 +29,51 @@ pub const MAX_URDF_BYTES: u64 = 64 << 20;
 /// unit perturbation causes; goals 0.1 rad per unit). The T-ball's 2 wanders on a reach:
 /// over 5 seeds × 500 rollouts of pibb on tasks/panda_reach.toml and tasks/ur5_reach.toml
 /// the median final errors were 6.0 and 12.4 mm at σ0 = 2, 4.4 and 4.9 mm at 1, 2.5 and
-/// 1.3 mm at 0.5, 1.7 and 1.9 mm at 0.25 (2026-12-24, `crates/experiments/tests/skill_reach.rs`).
+/// 1.3 mm at 0.5, 1.7 and 1.9 mm at 0.25 (2026-12-24, `crates/experiments/tests/skill_tasks.rs`).
 pub const DEFAULT_PARAMETER_SIGMA: f64 = 0.5;
 
 /// Restitution of the ball–tool contact of a `hit` (the T-ball's ball and bat, docs/definition.md §5).
 pub const HIT_RESTITUTION: f64 = 0.55;
 /// Friction of the ball–tool contact of a `hit` (the mean of the T-ball's ball 0.5 and bat 0.4).
 pub const HIT_FRICTION: f64 = 0.45;
+
+/// The arm's collision shapes but one that is the declared tool shape itself (the same
+/// geometry at the same place on the tool's body, as when a task declares the URDF's bat):
+/// two coincident colliders would strike the ball twice.
+fn without_tool_shape(
+    shapes: &[motorskill_sim::chain::LinkShape],
+    chain: &Chain,
+    tool: ToolGeometry,
+    pose: &nalgebra::Isometry3<f64>,
+) -> Vec<motorskill_sim::chain::LinkShape> {
+    use motorskill_sim::chain::LinkGeometry;
+    let declared = chain.tool_offset * pose;
+    let near = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs());
+    shapes
+        .iter()
+        .filter(|s| {
+            let same_geometry = match (&s.geometry, tool) {
+                (
+                    LinkGeometry::Cylinder { radius, length },
+                    ToolGeometry::Cylinder {
+                        radius: r,
+                        length: l,
+                    },
+                ) => near(*radius, r) && near(*length, l),
+                (LinkGeometry::Sphere(a), ToolGeometry::Sphere { radius }) => near(*a, radius),
+                (LinkGeometry::Box(a), ToolGeometry::Box { size }) => {
+                    a.iter().zip(size).all(|(a, b)| near(*a, b))
+                }
+                _ => false,
+            };
+            let same_place = (s.pose.translation.vector - declared.translation.vector).norm()
+                < 1e-9
+                && s.pose.rotation.angle_to(&declared.rotation) < 1e-9;
+            !(s.body == chain.dof() && same_geometry && same_place)
+        })
+        .cloned()
+        .collect()
+}
 
 /// What the command line overrides in the task file's `[learn]`.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -259,6 +297,10 @@ impl Skill {
                     };
                     let [x, y, z] = shape.origin;
                     let [r, p, w] = shape.rpy;
+                    let pose = nalgebra::Isometry3::from_parts(
+                        nalgebra::Translation3::new(x, y, z),
+                        nalgebra::UnitQuaternion::from_euler_angles(r, p, w),
+                    );
                     Objective::Hit {
                         spec: HitSpec {
                             ball: Vector3::from(*ball),
@@ -267,14 +309,11 @@ impl Skill {
                             restitution: HIT_RESTITUTION,
                             friction: HIT_FRICTION,
                             ground_z: 0.0,
-                            links: link_shapes.clone(),
+                            links: without_tool_shape(&link_shapes, &chain, geometry, &pose),
                             direction: Vector3::from(*direction),
                             target: target.map(Vector3::from),
                             geometry,
-                            pose: nalgebra::Isometry3::from_parts(
-                                nalgebra::Translation3::new(x, y, z),
-                                nalgebra::UnitQuaternion::from_euler_angles(r, p, w),
-                            ),
+                            pose,
                         },
                         weight: *weight,
                     }

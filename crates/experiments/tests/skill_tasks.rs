@@ -82,3 +82,48 @@ fn panda_hits_twice_as_far_as_its_demonstration() {
     );
     assert!(finals[2] >= 2.0 * demo.distance, "median {} m", finals[2]);
 }
+
+/// tasks/tball_demo.csv is the T-ball's designed swing (`demonstration_swing`), exactly.
+#[test]
+fn the_tball_task_files_demonstration_is_the_designed_swing() {
+    use motorskill_sim::tball::{ARM7_URDF, TballConfig, TballSim, demonstration_swing};
+    let sim = TballSim::from_urdf_str(ARM7_URDF, TballConfig::default()).unwrap();
+    let demo = demonstration_swing(&sim);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tasks/tball_demo.csv");
+    let csv = motorskill_experiments::skill::demo::read_csv(&path).unwrap();
+    assert_eq!(csv.names, sim.joint_names());
+    assert_eq!(csv.q.len(), demo.q.len());
+    for (k, (row, q)) in csv.q.iter().zip(&demo.q).enumerate() {
+        assert_eq!(csv.t[k], k as f64 * demo.dt);
+        assert_eq!(row.as_slice(), q.as_slice(), "row {k}");
+    }
+}
+
+/// tasks/tball.toml, the T-ball of Section 5.2 as a task file, run by the skill runner at
+/// its settings (pibb, 10 seeds × 300 rollouts): the median final distance is at least
+/// 5 m, the worst seed's at least 4.5 m, and every final swing is within its limits.
+#[test]
+fn the_tball_task_file_hits_past_five_metres_within_the_limits() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tasks/tball.toml");
+    let skill = Skill::load(&path, &Overrides::default()).unwrap();
+    assert_eq!((skill.rollouts, skill.seeds.len()), (300, 10));
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut finals: Vec<f64> = skill
+        .seeds
+        .iter()
+        .map(|&seed| {
+            let r = skill.learn_seed(seed, &mut [], &stop).unwrap();
+            let o = skill.outcome(&r.theta).unwrap();
+            assert!(o.episode.speed_ratio <= 1.0 && o.episode.effort_ratio <= 1.0);
+            o.ball.unwrap().distance
+        })
+        .collect();
+    finals.sort_by(f64::total_cmp);
+    eprintln!("tasks/tball.toml: finals {finals:?}");
+    let median = 0.5 * (finals[4] + finals[5]);
+    assert!(
+        median >= 5.0 && finals[0] >= 4.5,
+        "median {median} m, worst {} m",
+        finals[0]
+    );
+}
