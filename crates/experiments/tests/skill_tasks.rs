@@ -127,3 +127,95 @@ fn the_tball_task_file_hits_past_five_metres_within_the_limits() {
         finals[0]
     );
 }
+
+/// A via point, a reach and the three costs on the Panda, from keyframes: learning lowers
+/// the via error well below the imitation's, and every value is in its unit (the costs
+/// positive, the errors in metres).
+#[test]
+fn via_reach_and_costs_from_keyframes() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/panda/panda.urdf");
+    let text = format!(
+        r#"[robot]
+urdf = "{}"
+tool = "panda_hand"
+tool_point = [0.0, 0.0, 0.1034]
+
+[demo]
+keyframes = [[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785], [0.5, -0.35, 0.2, -2.1, 0.15, 1.85, 0.9]]
+times = [0.0, 1.5]
+
+[[objective]]
+kind = "via"
+target = [0.45, 0.15, 0.55]
+at = 0.75
+weight = 1000.0
+
+[[objective]]
+kind = "reach"
+target = [0.30, 0.46, 0.47]
+weight = 1000.0
+
+[[objective]]
+kind = "acceleration"
+weight = 0.01
+
+[[objective]]
+kind = "effort"
+weight = 0.1
+
+[[objective]]
+kind = "jerk"
+weight = 1e-6
+
+[learn]
+rollouts = 300
+"#,
+        urdf.display()
+    );
+    let path = dir.path().join("via.toml");
+    std::fs::write(&path, text).unwrap();
+    let skill = Skill::load(&path, &Overrides::default()).unwrap();
+    assert!(skill.task.learns_goals());
+    let imitation = skill.outcome(skill.task.imitation_theta()).unwrap();
+    let r = skill
+        .learn_seed(0, &mut [], &Arc::new(AtomicBool::new(false)))
+        .unwrap();
+    let o = skill.outcome(&r.theta).unwrap();
+    eprintln!(
+        "via: imitation {:?}, final {:?}",
+        imitation.values, o.values
+    );
+    assert!(
+        o.values[0] < 0.3 * imitation.values[0],
+        "via {} from {}",
+        o.values[0],
+        imitation.values[0]
+    );
+    assert!(
+        o.values[1] < 0.3 * imitation.values[1],
+        "reach {} from {}",
+        o.values[1],
+        imitation.values[1]
+    );
+    assert!(o.values[2..].iter().all(|v| v.is_finite() && *v > 0.0));
+    assert!(o.ret > imitation.ret);
+    let summary = skill.summary(&[(r, o)], &imitation, 0.0);
+    let units: Vec<&str> = summary["final"]["objectives"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| {
+            o.as_object()
+                .unwrap()
+                .keys()
+                .find(|k| *k != "kind" && *k != "weight")
+                .unwrap()
+                .as_str()
+        })
+        .collect();
+    assert_eq!(
+        units,
+        ["error_m", "error_m", "rad2_per_s3", "s", "rad2_per_s5"]
+    );
+}
