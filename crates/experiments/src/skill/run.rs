@@ -21,6 +21,13 @@ use super::task::{Geometry, ObjectiveSpec, TaskFile, TaskFileError};
 use crate::observers::{InterruptObserver, ProgressObserver};
 use crate::tball_methods::{MethodFlags, build, resolve};
 
+/// Most controlled joints of a chain (the mass matrix costs N³ per physics step).
+pub const MAX_JOINTS: usize = 100;
+/// Most policy steps of a motion.
+pub const MAX_STEPS: usize = 100_000;
+/// Most physics steps per policy step.
+pub const MAX_SUBSTEPS: usize = 1000;
+
 /// Largest URDF a task may name (bytes).
 pub const MAX_URDF_BYTES: u64 = 64 << 20;
 
@@ -179,6 +186,38 @@ impl Skill {
             }
             d => d,
         };
+        // Bounds before anything is sized by them.
+        let length = duration.unwrap_or(demo.length());
+        let rows = (length / sim_cfg.policy_dt).round() + 1.0;
+        if rows > MAX_STEPS as f64 {
+            return Err(file.error_at(
+                "sim.policy_dt",
+                format!(
+                    "{length} s at {} s per step is {rows} steps, above the limit of {MAX_STEPS}",
+                    sim_cfg.policy_dt
+                ),
+            ));
+        }
+        if sim_cfg.substeps() > MAX_SUBSTEPS {
+            return Err(file.error_at(
+                "sim.physics_dt",
+                format!(
+                    "{} physics steps per policy step, above the limit of {MAX_SUBSTEPS}",
+                    sim_cfg.substeps()
+                ),
+            ));
+        }
+        if chain.dof() > MAX_JOINTS {
+            return Err(io_error(
+                &file,
+                "robot.tool",
+                &robot.urdf,
+                format!(
+                    "{} controlled joints between the base and the tool, above the limit of {MAX_JOINTS}",
+                    chain.dof()
+                ),
+            ));
+        }
         let resampled = demo.resample(sim_cfg.policy_dt, duration);
         let steps = resampled.q.len();
         let end_time = (steps - 1) as f64 * sim_cfg.policy_dt;
