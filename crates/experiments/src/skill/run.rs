@@ -137,19 +137,6 @@ fn io_error(file: &TaskFile, key: &str, path: &Path, e: impl std::fmt::Display) 
     file.error_at(key, format!("{}: {e}", path.display()))
 }
 
-/// Reads a regular file of at most `max` bytes as UTF-8 text.
-fn read_bounded(path: &Path, max: u64) -> Result<String, String> {
-    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
-    if !meta.is_file() {
-        return Err("not a regular file".into());
-    }
-    if meta.len() > max {
-        return Err(format!("{} bytes, above the limit of {max}", meta.len()));
-    }
-    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
-    String::from_utf8(bytes).map_err(|_| "not UTF-8 text".into())
-}
-
 impl Skill {
     /// Reads the task file and everything it names, and checks them against each other:
     /// the chain base → tool, the demonstration's joints, the objectives' times and
@@ -157,8 +144,10 @@ impl Skill {
     pub fn load(path: &Path, overrides: &Overrides) -> Result<Self, TaskFileError> {
         let file = TaskFile::load(path)?;
         let robot = &file.robot;
-        let urdf = read_bounded(&robot.urdf, MAX_URDF_BYTES)
-            .map_err(|e| io_error(&file, "robot.urdf", &robot.urdf, e))?;
+        // The URDF's own problems (not a regular file, too large, not UTF-8) named
+        // through the task file's key.
+        let urdf = super::task::read_text(&robot.urdf, MAX_URDF_BYTES)
+            .map_err(|e| file.error_at("robot.urdf", e.to_string()))?;
         let chain =
             Chain::from_urdf_str(&urdf, robot.base.as_deref(), &robot.tool).map_err(|e| {
                 let key = match &e {
@@ -602,8 +591,7 @@ impl Skill {
 
     /// θ of a `policy.json`, checked against the task.
     pub fn replay_theta(&self, path: &Path) -> Result<Vec<f64>, TaskFileError> {
-        let text = read_bounded(path, MAX_URDF_BYTES)
-            .map_err(|e| TaskFileError::new(path, None, None, e))?;
+        let text = super::task::read_text(path, MAX_URDF_BYTES)?;
         let policy: SkillPolicy = serde_json::from_str(&text)
             .map_err(|e| TaskFileError::new(path, Some(e.line()), None, e.to_string()))?;
         self.task.theta_of(&policy).map_err(|e| {
