@@ -5,8 +5,9 @@
 
 use std::path::{Path, PathBuf};
 
+use super::check::{check_keyframes, check_names};
 use super::task::{DemoSource, TaskFile};
-use super::task::{MAX_DURATION, TaskFileError, check_names, read_text};
+use super::task::{MAX_DURATION, TaskFileError, read_text};
 
 /// Largest demonstration CSV read, in bytes (64 MiB).
 pub const MAX_CSV_BYTES: u64 = 64 << 20;
@@ -186,71 +187,6 @@ pub fn parse_csv(text: &str, path: &Path) -> Result<DemoCsv, TaskFileError> {
         q,
         kind: DemoKind::Samples,
     })
-}
-
-/// Checks keyframes: at least two, times one per keyframe, the first 0,
-/// strictly increasing, finite, at most [`MAX_DURATION`]; rows all the same
-/// non-zero length, finite. The error names the key relative to `[demo]`
-/// (`times[2]`, `keyframes[1]`).
-pub(crate) fn check_keyframes(
-    times: &[f64],
-    keyframes: &[Vec<f64>],
-) -> Result<(), (String, String)> {
-    if keyframes.len() < 2 {
-        return Err((
-            "keyframes".into(),
-            format!("{} keyframes: at least 2 are needed", keyframes.len()),
-        ));
-    }
-    if times.len() != keyframes.len() {
-        return Err((
-            "times".into(),
-            format!(
-                "{} times for {} keyframes (one time per keyframe)",
-                times.len(),
-                keyframes.len()
-            ),
-        ));
-    }
-    let width = keyframes[0].len();
-    if width == 0 {
-        return Err(("keyframes[0]".into(), "an empty keyframe".into()));
-    }
-    for (i, row) in keyframes.iter().enumerate() {
-        if row.len() != width {
-            return Err((
-                format!("keyframes[{i}]"),
-                format!("{} positions, the first keyframe has {width}", row.len()),
-            ));
-        }
-        if let Some(v) = row.iter().find(|v| !v.is_finite()) {
-            return Err((format!("keyframes[{i}]"), format!("{v} is not finite")));
-        }
-    }
-    for (i, &ti) in times.iter().enumerate() {
-        if !ti.is_finite() {
-            return Err((format!("times[{i}]"), format!("{ti} is not finite")));
-        }
-        if i == 0 && ti != 0.0 {
-            return Err(("times[0]".into(), format!("the first time is {ti}, not 0")));
-        }
-        if i > 0 && ti <= times[i - 1] {
-            return Err((
-                format!("times[{i}]"),
-                format!(
-                    "{ti} is not after the previous time {} (times must increase strictly)",
-                    times[i - 1]
-                ),
-            ));
-        }
-    }
-    if times[times.len() - 1] > MAX_DURATION {
-        return Err((
-            format!("times[{}]", times.len() - 1),
-            format!("{} s is above {MAX_DURATION} s", times[times.len() - 1]),
-        ));
-    }
-    Ok(())
 }
 
 /// A demonstration from keyframes: `keyframes[i]` (one position per name of
