@@ -167,3 +167,74 @@ fn options_a_method_does_not_take_are_refused() {
         fails_with(&all, needle);
     }
 }
+
+/// The T-ball as a task file: the bundled tasks/tball.toml is the default, a copy of it
+/// gives the same run, a moved tee another one, and what the paper's simulator cannot do
+/// (another direction, another tool) is refused naming the key.
+#[test]
+fn tball_runs_its_task_file() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let task = std::fs::read_to_string(root.join("tasks/tball.toml")).unwrap();
+    let task = task
+        .replace(
+            "\"../robots/arm7.urdf\"",
+            &format!("\"{}\"", root.join("robots/arm7.urdf").display()),
+        )
+        .replace(
+            "\"tball_demo.csv\"",
+            &format!("\"{}\"", root.join("tasks/tball_demo.csv").display()),
+        );
+    let dir = tempfile::tempdir().unwrap();
+    let without_time = |mut v: serde_json::Value| {
+        v.as_object_mut().unwrap().remove("elapsed_s");
+        v
+    };
+    let default = without_time(json_out(&["tball", "--rollouts", "15", "--json"]));
+    let copy = write(dir.path(), "copy.toml", &task);
+    let same = without_time(json_out(&[
+        "tball",
+        "--task",
+        &copy,
+        "--rollouts",
+        "15",
+        "--json",
+    ]));
+    assert_eq!(default, same);
+    let moved = write(
+        dir.path(),
+        "moved.toml",
+        &task.replace("ball = [0.0, 1.05, 0.78]", "ball = [0.05, 1.05, 0.78]"),
+    );
+    let other = without_time(json_out(&[
+        "tball",
+        "--task",
+        &moved,
+        "--rollouts",
+        "15",
+        "--json",
+    ]));
+    assert_ne!(default["final_distance"], other["final_distance"]);
+    for (name, from, to, want) in [
+        (
+            "direction.toml",
+            "direction = [1.0, 0.0, 0.0]",
+            "direction = [0.0, 1.0, 0.0]",
+            "`objective[0].direction`: motorskill tball measures the distance along +x",
+        ),
+        (
+            "tool.toml",
+            "tool = \"bat_link\"",
+            "tool = \"hand_link\"",
+            "`robot.tool`: motorskill tball swings the URDF's bat link `bat_link`, not `hand_link`",
+        ),
+        (
+            "via.toml",
+            "kind = \"acceleration\"",
+            "kind = \"via\"\ntarget = [0.0, 0.5, 1.0]\nat = 0.5",
+            "`objective[1].kind`: motorskill tball takes a `hit` and an `acceleration` cost",
+        ),
+    ] {
+        let path = write(dir.path(), name, &task.replace(from, to));
+        fails_with(&["tball", "--task", &path], want);
+    }
+}

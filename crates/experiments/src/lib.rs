@@ -24,6 +24,7 @@ pub mod skill;
 pub mod slurm;
 pub mod table;
 pub mod tball;
+pub mod tball_file;
 pub mod tball_methods;
 pub mod tball_shard;
 pub mod tuning;

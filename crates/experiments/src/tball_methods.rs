@@ -290,7 +290,7 @@ impl motorskill_estimators::learn::Task for MissOnDivergence<'_> {
                 let dt = self.0.sim().config().policy_dt;
                 let dofs = out.num_dofs.max(1) as f64;
                 let cost = out.qdd.iter().map(|a| a * a * dt).sum::<f64>() / dofs;
-                let j = -motorskill_sim::tball_task::C2_ACCELERATION * cost;
+                let j = -self.0.weights().1 * cost;
                 let steps = (out.qdd.len() / out.num_dofs.max(1)) as u64;
                 Ok((
                     j,

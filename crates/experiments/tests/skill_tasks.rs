@@ -100,12 +100,16 @@ fn the_tball_task_files_demonstration_is_the_designed_swing() {
 }
 
 /// tasks/tball.toml, the T-ball of Section 5.2 as a task file, run by the skill runner at
-/// its settings (pibb, 10 seeds × 300 rollouts): the median final distance is at least
+/// its settings (pibb, 300 rollouts) over 10 seeds: the median final distance is at least
 /// 5 m, the worst seed's at least 4.5 m, and every final swing is within its limits.
 #[test]
 fn the_tball_task_file_hits_past_five_metres_within_the_limits() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tasks/tball.toml");
-    let skill = Skill::load(&path, &Overrides::default()).unwrap();
+    let ten = Overrides {
+        seeds: Some(10),
+        ..Overrides::default()
+    };
+    let skill = Skill::load(&path, &ten).unwrap();
     assert_eq!((skill.rollouts, skill.seeds.len()), (300, 10));
     let stop = Arc::new(AtomicBool::new(false));
     let mut finals: Vec<f64> = skill

@@ -76,6 +76,8 @@ pub struct TballTask {
     noise: TballNoise,
     scales: [f64; NUM_JOINTS],
     diverge_after_step: Option<usize>,
+    /// ĉ1 and ĉ2 of Eq. 53.
+    weights: (f64, f64),
 }
 
 impl std::fmt::Debug for TballTask {
@@ -104,6 +106,19 @@ impl TballTask {
     /// and their one-shot imitation fit (ridge regression, [`fit_dmp`]).
     pub fn new(sim: TballSim) -> Result<Self, TaskError> {
         let demo = crate::tball::demonstration_swing(&sim);
+        Self::from_demonstration(sim, demo)
+    }
+
+    /// [`TballTask::new`] imitating `demo` (at the simulator's policy step) instead of
+    /// the designed swing.
+    pub fn from_demonstration(sim: TballSim, demo: JointTrajectory) -> Result<Self, TaskError> {
+        if demo.len() < 2 || (demo.dt - sim.config().policy_dt).abs() > 1e-12 {
+            return Err(TaskError::Simulation {
+                message:
+                    "the demonstration needs at least 2 samples at the simulator's policy step"
+                        .into(),
+            });
+        }
         let dt = sim.config().policy_dt;
         let steps = demo.len();
         let duration = demo.duration();
@@ -135,7 +150,20 @@ impl TballTask {
             noise: TballNoise::default(),
             scales: [1.0; NUM_JOINTS],
             diverge_after_step: None,
+            weights: (C1_DISTANCE, C2_ACCELERATION),
         })
+    }
+
+    /// The same task with Eq. 53's weights ĉ1 (distance) and ĉ2 (accelerations).
+    #[must_use]
+    pub fn with_weights(mut self, c1: f64, c2: f64) -> Self {
+        self.weights = (c1, c2);
+        self
+    }
+
+    /// ĉ1 and ĉ2 of Eq. 53 (default [`C1_DISTANCE`], [`C2_ACCELERATION`]).
+    pub fn weights(&self) -> (f64, f64) {
+        self.weights
     }
 
     /// The same task exploring with `noise`.
@@ -209,11 +237,12 @@ impl TballTask {
         traj
     }
 
-    fn dof_returns(desired: &JointTrajectory, distance: f64) -> [f64; NUM_JOINTS] {
+    fn dof_returns(&self, desired: &JointTrajectory, distance: f64) -> [f64; NUM_JOINTS] {
+        let (c1, c2) = self.weights;
         let cost = desired.acceleration_cost();
         let mut r = [0.0; NUM_JOINTS];
         for j in 0..NUM_JOINTS {
-            r[j] = C1_DISTANCE * distance - C2_ACCELERATION * cost[j];
+            r[j] = c1 * distance - c2 * cost[j];
         }
         r
     }
@@ -237,7 +266,7 @@ impl TballTask {
             ..EpisodeOptions::default()
         };
         let episode = self.sim.episode_with(&desired, &options).map_err(sim_err)?;
-        let dof_returns = Self::dof_returns(&desired, episode.distance);
+        let dof_returns = self.dof_returns(&desired, episode.distance);
         Ok(SwingResult {
             desired,
             episode,
@@ -301,18 +330,18 @@ impl Task for TballTask {
             ..EpisodeOptions::default()
         };
         let episode = self.sim.episode_with(&desired, &options).map_err(sim_err)?;
-        let dof = Self::dof_returns(&desired, episode.distance);
+        let dof = self.dof_returns(&desired, episode.distance);
         // Per-step rewards whose sum is the mean per-DOF return.
         let dt = desired.dt;
         let mut rewards: Vec<f64> = desired
             .qdd
             .iter()
             .map(|a| {
-                -C2_ACCELERATION * a.iter().map(|x| x * x * dt).sum::<f64>() / NUM_JOINTS as f64
+                -self.weights.1 * a.iter().map(|x| x * x * dt).sum::<f64>() / NUM_JOINTS as f64
             })
             .collect();
         if let Some(last) = rewards.last_mut() {
-            *last += C1_DISTANCE * episode.distance;
+            *last += self.weights.0 * episode.distance;
         }
         Ok(Sample {
             scores: out.scores,

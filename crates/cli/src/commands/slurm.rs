@@ -140,11 +140,12 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
         let cmd = TballArgs::augment_args(clap::Command::new("tball").no_binary_name(true));
         let matches = cmd.try_get_matches_from(&words).map_err(invalid)?;
         let opts = TballArgs::from_arg_matches(&matches).map_err(invalid)?;
+        let (opts, _) = super::tball::resolve_task(&opts)?;
         let shard = Shard {
             index: 0,
             count: args.shards as usize,
         };
-        seeds_of(shard, opts.seeds, opts.rollouts)?;
+        seeds_of(shard, opts.seeds(), opts.rollouts())?;
     }
     let motorskill = match &args.motorskill {
         Some(p) => std::path::absolute(p)

@@ -25,6 +25,7 @@ use motorskill_experiments::tball::{
     Imitation, SeedReport, SeedRun, install_curves, run_seed, seed_curves, summary_line,
     summary_of, write_swing_scenes,
 };
+use motorskill_experiments::tball_file::TballDefinition;
 use motorskill_experiments::tball_methods::{MethodFlags, build, dof_weight_scales, resolve};
 use motorskill_experiments::tball_shard::{seeds_of, write_shard};
 use motorskill_io::install::lock_folder;
@@ -38,11 +39,19 @@ use motorskill_io::util::init_threads;
 use motorskill_log::RunLog;
 
 /// Arguments of `motorskill tball`.
-#[derive(Debug, Args, serde::Serialize)]
+#[derive(Debug, Clone, Args, serde::Serialize)]
 pub struct TballArgs {
-    /// Learning rollouts (trials) after imitation.
-    #[arg(long, default_value_t = 300, allow_negative_numbers = true)]
-    pub rollouts: usize,
+    /// The T-ball as a task file (docs/skill.md): the arm's URDF and bat link, the
+    /// ball on its tee, Eq. 53's weights, the demonstration and the learning run's
+    /// defaults; motorskill tball takes a `hit` along +x and an `acceleration` cost
+    /// [default: the bundled tasks/tball.toml, the paper's T-ball].
+    #[arg(long, value_name = "FILE.toml")]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub task: Option<PathBuf>,
+    /// Learning rollouts (trials) after imitation [default: the task file's
+    /// `learn.rollouts`, 300 in tasks/tball.toml].
+    #[arg(long, allow_negative_numbers = true)]
+    pub rollouts: Option<usize>,
     /// Learning method, one of the catalog's (listed with `--help`; those
     /// that explore in parameter space perturb the DMP weights in per-DOF
     /// scaled coordinates, see `motorskill_experiments::tball_methods`)
@@ -96,13 +105,14 @@ pub struct TballArgs {
     /// 0.1; pgpe α = 1; --step fixed on enac needs it].
     #[arg(long, allow_negative_numbers = true)]
     pub step_size: Option<f64>,
-    /// Seed of every random stream (the first seed with --seeds).
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
-    pub seed: u64,
+    /// Seed of every random stream (the first seed with --seeds) [default: the
+    /// task file's `learn.seed`, 0 in tasks/tball.toml].
+    #[arg(long, allow_negative_numbers = true)]
+    pub seed: Option<u64>,
     /// Learn from this many seeds (seed, seed+1, ...) and report the median
-    /// distance curve.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
-    pub seeds: usize,
+    /// distance curve [default: the task file's `learn.seeds`, 1 in tasks/tball.toml].
+    #[arg(long, allow_negative_numbers = true)]
+    pub seeds: Option<usize>,
     /// Write the noise-free distance and return against rollouts (median
     /// and inter-quartile range over the seeds) as tball_curve.{svg,png}
     /// (distance), tball_return.{svg,png} (return) and tball_curve.csv (both)
@@ -112,7 +122,8 @@ pub struct TballArgs {
     /// Worker threads, 0 = all cores (results do not depend on it).
     #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub threads: usize,
-    /// The arm's URDF (default: the bundled robots/arm7.urdf).
+    /// The arm's URDF, overriding the task file's `robot.urdf` (default: the
+    /// bundled robots/arm7.urdf).
     #[arg(long)]
     pub urdf: Option<PathBuf>,
     /// Physics time step in seconds (at most 1/240).
@@ -181,9 +192,57 @@ pub enum ScalesArg {
     Demo,
 }
 
-/// Builds the simulator from the arguments.
-pub fn build_sim(args: &TballArgs) -> Result<TballSim> {
-    let mut config = TballConfig::default();
+impl TballArgs {
+    /// `--rollouts` (after [`resolve_task`], the task file's where not given).
+    pub fn rollouts(&self) -> usize {
+        self.rollouts.unwrap_or(300)
+    }
+
+    /// `--seed` (after [`resolve_task`], the task file's where not given).
+    pub fn seed(&self) -> u64 {
+        self.seed.unwrap_or(0)
+    }
+
+    /// `--seeds` (after [`resolve_task`], the task file's where not given).
+    pub fn seeds(&self) -> usize {
+        self.seeds.unwrap_or(1)
+    }
+}
+
+/// The task file's T-ball and the arguments with its `[learn]` where the command line
+/// gives none.
+pub fn resolve_task(args: &TballArgs) -> Result<(TballArgs, TballDefinition)> {
+    let def = TballDefinition::load(args.task.as_deref())?;
+    let mut args = args.clone();
+    let l = &def.learn;
+    args.method = args.method.or(Some(l.method));
+    let count = |v: u64, name: &str| {
+        usize::try_from(v).with_context(|| format!("invalid {name} {v} in the task file"))
+    };
+    if args.rollouts.is_none() {
+        args.rollouts = Some(count(l.rollouts, "learn.rollouts")?);
+    }
+    args.seed = args.seed.or(Some(l.seed));
+    if args.seeds.is_none() {
+        args.seeds = Some(count(l.seeds, "learn.seeds")?);
+    }
+    Ok((args, def))
+}
+
+/// Builds the simulator from the arguments and the task file.
+pub fn build_sim(args: &TballArgs, def: &TballDefinition) -> Result<TballSim> {
+    build_sim_from(args, def, None)
+}
+
+fn build_sim_from(
+    args: &TballArgs,
+    def: &TballDefinition,
+    initial: Option<[f64; motorskill_sim::tball::NUM_JOINTS]>,
+) -> Result<TballSim> {
+    let mut config = def.configure(TballConfig::default());
+    if initial.is_some() {
+        config.initial_configuration = initial;
+    }
     if let Some(dt) = args.physics_dt {
         config.physics_dt = dt;
     }
@@ -196,7 +255,7 @@ pub fn build_sim(args: &TballArgs) -> Result<TballSim> {
             ArmDynamicsArg::Rapier => ArmDynamicsKind::Rapier,
         };
     }
-    let sim = match &args.urdf {
+    let sim = match args.urdf.as_ref().or(def.urdf.as_ref()) {
         // Read once (a pipe or FIFO can be read only once), size, nesting
         // and counts checked before the XML parser sees it.
         Some(path) => {
@@ -235,20 +294,20 @@ pub const MAX_TBALL_UPDATES: u64 = 10_000_000;
 /// The limits of `tball`'s counts and numbers, checked before anything is
 /// allocated.
 fn check_counts(args: &TballArgs) -> Result<()> {
-    if args.rollouts == 0 {
+    if args.rollouts() == 0 {
         bail!("invalid --rollouts 0: at least one rollout is needed");
     }
-    if args.seeds == 0 {
+    if args.seeds() == 0 {
         bail!("invalid --seeds 0: at least one seed is needed");
     }
-    check_count("rollouts", args.rollouts as u64, 1, MAX_TBALL_ROLLOUTS)?;
+    check_count("rollouts", args.rollouts() as u64, 1, MAX_TBALL_ROLLOUTS)?;
     if let Some(b) = args.batch {
         check_count("batch", b as u64, 1, MAX_BATCH)?;
     }
     if let Some(b) = args.batch_max {
         check_count("batch-max", b as u64, 1, MAX_BATCH)?;
     }
-    check_count("seeds", args.seeds as u64, 1, MAX_TBALL_SEEDS)?;
+    check_count("seeds", args.seeds() as u64, 1, MAX_TBALL_SEEDS)?;
     check_threads(args.threads)?;
     if let Some(sigma) = args.sigma {
         check_range("sigma", sigma, MIN_POSITIVE, MAX_SIGMA)?;
@@ -259,22 +318,22 @@ fn check_counts(args: &TballArgs) -> Result<()> {
     if let Some(g) = args.grow_below {
         check_range("grow-below", g, 0.0, MAX_SIZE)?;
     }
-    if args.seed.checked_add(args.seeds as u64).is_none() {
+    if args.seed().checked_add(args.seeds() as u64).is_none() {
         bail!(
             "invalid option seed: {} + {} seeds passes the largest seed {}",
-            args.seed,
-            args.seeds,
+            args.seed(),
+            args.seeds(),
             u64::MAX
         );
     }
     // Without --batch: the smallest default batch (PoWER's 2 new rollouts).
     let batch = args.batch.unwrap_or(2).max(1);
-    let updates = (args.seeds as u64) * (args.rollouts as u64 / batch as u64 + 1);
+    let updates = (args.seeds() as u64) * (args.rollouts() as u64 / batch as u64 + 1);
     if updates > MAX_TBALL_UPDATES {
         bail!(
             "invalid options: {} seeds × {} rollouts make {updates} updates of {batch}, above the limit of {MAX_TBALL_UPDATES}",
-            args.seeds,
-            args.rollouts,
+            args.seeds(),
+            args.rollouts(),
         );
     }
     Ok(())
@@ -303,18 +362,26 @@ fn resolve_method(args: &TballArgs) -> Result<MethodParams> {
 
 /// The T-ball task of the flags: the simulation, and how the exploration
 /// noise is shared over and scaled between the joints.
-fn build_task(args: &TballArgs) -> Result<TballTask> {
-    let sim = build_sim(args)?;
-    Ok(TballTask::new(sim)?.with_noise(TballNoise {
-        sharing: match args.noise.unwrap_or(NoiseArg::Shared) {
-            NoiseArg::Shared => NoiseSharing::Shared,
-            NoiseArg::Independent => NoiseSharing::Independent,
-        },
-        scales: match args.joint_scales.unwrap_or(ScalesArg::Equal) {
-            ScalesArg::Equal => JointScales::Equal,
-            ScalesArg::Demo => JointScales::Demo,
-        },
-    }))
+fn build_task(args: &TballArgs, def: &TballDefinition) -> Result<TballTask> {
+    let mut sim = build_sim(args, def)?;
+    let demo = def.demonstration(&sim)?;
+    // Episodes start at rest where the demonstration starts.
+    if demo.q[0] != sim.initial_configuration() {
+        sim = build_sim_from(args, def, Some(demo.q[0]))?;
+    }
+    let (c1, c2) = def.weights;
+    Ok(TballTask::from_demonstration(sim, demo)?
+        .with_weights(c1, c2)
+        .with_noise(TballNoise {
+            sharing: match args.noise.unwrap_or(NoiseArg::Shared) {
+                NoiseArg::Shared => NoiseSharing::Shared,
+                NoiseArg::Independent => NoiseSharing::Independent,
+            },
+            scales: match args.joint_scales.unwrap_or(ScalesArg::Equal) {
+                ScalesArg::Equal => JointScales::Equal,
+                ScalesArg::Demo => JointScales::Demo,
+            },
+        }))
 }
 
 /// Checks the method against the task before any output: the memory of
@@ -343,11 +410,11 @@ fn check_method(
         blocks: Some(blocks),
     })?;
     if let Some(batch) = resolved.batch
-        && args.rollouts < batch
+        && args.rollouts() < batch
     {
         bail!(
             "invalid option rollouts (budget): {} rollouts do not cover one update of {batch}",
-            args.rollouts,
+            args.rollouts(),
         );
     }
     Ok(())
@@ -360,7 +427,7 @@ fn settings_json(args: &TballArgs, resolved: &MethodParams, task: &TballTask) ->
         "command": "tball",
         "args": args,
         "settings": {
-            "rollouts": args.rollouts, "seed": args.seed, "seeds": args.seeds,
+            "rollouts": args.rollouts(), "seed": args.seed(), "seeds": args.seeds(),
             "method": resolved.to_json(),
             "noise": args.noise.unwrap_or(NoiseArg::Shared), "joint_scales": args.joint_scales.unwrap_or(ScalesArg::Equal),
             "joint_sigma_scales": task.joint_scales(),
@@ -384,17 +451,19 @@ fn run_seeds(
     mut log: Option<&mut RunLog>,
     interrupt: &Arc<AtomicBool>,
 ) -> Result<Vec<SeedRun>> {
-    let base = LearnConfig::default().budget(args.rollouts).seed(args.seed);
+    let base = LearnConfig::default()
+        .budget(args.rollouts())
+        .seed(args.seed());
     let mut runs = Vec::new();
     for &i in offsets {
-        let seed = args.seed + i as u64;
+        let seed = args.seed() + i as u64;
         let mut method = make_method()?;
         // Each seed's records after the previous seed's: the log stays in
         // time order.
         if let Some(l) = log.as_deref_mut() {
             l.continue_learning_clock();
         }
-        let run_name = if args.seeds == 1 {
+        let run_name = if args.seeds() == 1 {
             String::new()
         } else {
             format!("seed{seed}")
@@ -445,6 +514,8 @@ fn print_summary(
 }
 
 fn run_tball(args: &TballArgs) -> Result<()> {
+    let (resolved_args, def) = resolve_task(args)?;
+    let args = &resolved_args;
     check_counts(args)?;
     // The seeds (offsets from --seed) this process runs: all, or its shard's.
     let offsets = match args.shard {
@@ -452,9 +523,9 @@ fn run_tball(args: &TballArgs) -> Result<()> {
             if args.out.is_none() {
                 bail!("invalid --shard {shard}: a shard writes its results into --out DIR");
             }
-            seeds_of(shard, args.seeds, args.rollouts)?
+            seeds_of(shard, args.seeds(), args.rollouts())?
         }
-        None => (0..args.seeds).collect(),
+        None => (0..args.seeds()).collect(),
     };
     let resolved = resolve_method(args)?;
     // The folder locked for the whole run: a second run into it stops at once.
@@ -467,7 +538,7 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         }
         None => None,
     };
-    let task = build_task(args)?;
+    let task = build_task(args, &def)?;
     // eNAC with a block-diagonal Fisher matrix, one block per DOF, each fitted
     // to its own return (Section 5.2); the per-DOF returns travel in the batch.
     // The parameter-space methods explore the weights in per-DOF scaled
@@ -526,7 +597,7 @@ fn run_tball(args: &TballArgs) -> Result<()> {
         // The scenes after all learning records, so the log stays in time
         // order: the imitated swing and the first seed's final swing.
         if let Some(first) = runs.first() {
-            let seed = (runs.len() > 1 || args.seeds > 1)
+            let seed = (runs.len() > 1 || args.seeds() > 1)
                 .then(|| first.summary["seed"].as_u64())
                 .flatten();
             write_swing_scenes(&mut l, &task, &first.theta, seed)?;

@@ -159,6 +159,11 @@ impl TballSim {
         &self.config
     }
 
+    /// The bat link (the URDF link whose name holds `bat`).
+    pub fn bat_link(&self) -> &str {
+        &self.model.bat_link
+    }
+
     /// Names of the 7 revolute joints, shoulder to wrist.
     pub fn joint_names(&self) -> &[String] {
         &self.model.joint_names
