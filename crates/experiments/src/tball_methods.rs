@@ -24,7 +24,6 @@ use motorskill_estimators::learn::{
     SnrStep, Space, StepKind, Trigger, Update,
 };
 use motorskill_primitives::exploration::Exploration;
-use motorskill_primitives::policy::LinearPolicy;
 use motorskill_sim::tball_task::TballTask;
 use motorskill_sim::tuned::tball_defaults;
 use rand_chacha::ChaCha8Rng;
@@ -49,21 +48,7 @@ pub const DEFAULT_METHOD: MethodKind = MethodKind::named("pibb");
 /// Jacobian row at step k, so that θ = s ⊙ θ' with θ' ~ N(0, I) moves each
 /// joint's desired acceleration by 1 rad/s² RMS over the episode.
 pub fn dof_weight_scales(task: &TballTask) -> Vec<f64> {
-    let mut out = Vec::with_capacity(task.dmps().num_params());
-    for dmp in task.dmps().dofs() {
-        let steps = dmp.num_steps().max(1);
-        let ms = (0..dmp.num_steps())
-            .map(|k| dmp.jacobian(k).iter().map(|b| b * b).sum::<f64>())
-            .sum::<f64>()
-            / steps as f64;
-        let s = if ms.is_finite() && ms > 0.0 {
-            1.0 / ms.sqrt()
-        } else {
-            1.0
-        };
-        out.extend(std::iter::repeat_n(s, dmp.num_params()));
-    }
-    out
+    task.dmps().acceleration_scales()
 }
 
 /// A parameter-space method run in scaled coordinates θ' = θ ⊘ s: it sees

@@ -509,4 +509,26 @@ impl MultiDmp {
     pub fn num_steps(&self) -> usize {
         self.dofs[0].num_steps()
     }
+
+    /// Per-parameter scales s of θ (DOF after DOF): every weight of DOF j gets
+    /// 1 / RMS_k ‖B_{j,k}‖, B_{j,k} = ∂q̈_j(k)/∂θ_j the DMP's Jacobian row at step k
+    /// (A.3), so that θ = s ⊙ θ' with θ' ~ N(0, I) moves each DOF's acceleration by 1
+    /// (rad/s²) RMS over the episode; 1 where a DOF's Jacobian vanishes.
+    pub fn acceleration_scales(&self) -> Vec<f64> {
+        let mut out = Vec::with_capacity(self.num_params());
+        for dmp in &self.dofs {
+            let steps = dmp.num_steps().max(1);
+            let ms = (0..dmp.num_steps())
+                .map(|k| dmp.jacobian(k).iter().map(|b| b * b).sum::<f64>())
+                .sum::<f64>()
+                / steps as f64;
+            let s = if ms.is_finite() && ms > 0.0 {
+                1.0 / ms.sqrt()
+            } else {
+                1.0
+            };
+            out.extend(std::iter::repeat_n(s, dmp.num_params()));
+        }
+        out
+    }
 }

@@ -403,27 +403,11 @@ impl SkillTask {
 
     /// Per-weight scales of θ: 1 / RMS over the episode of ‖∂q̈_j/∂θ_j‖, so a unit
     /// perturbation moves each joint's desired acceleration by 1 rad/s² RMS (as the
-    /// T-ball's, `tball_methods::dof_weight_scales`).
+    /// T-ball's: [`MultiDmp::acceleration_scales`]).
     pub fn weight_scales(&self) -> Vec<f64> {
-        use motorskill_primitives::policy::LinearPolicy;
-        let dmps = self
-            .dmps(&self.imitation)
-            .expect("the imitation's DMPs were built once");
-        let mut out = Vec::with_capacity(self.weights_len());
-        for dmp in dmps.dofs() {
-            let steps = dmp.num_steps().max(1);
-            let ms = (0..dmp.num_steps())
-                .map(|k| dmp.jacobian(k).iter().map(|b| b * b).sum::<f64>())
-                .sum::<f64>()
-                / steps as f64;
-            let s = if ms.is_finite() && ms > 0.0 {
-                1.0 / ms.sqrt()
-            } else {
-                1.0
-            };
-            out.extend(std::iter::repeat_n(s, dmp.num_params()));
-        }
-        out
+        self.dmps(&self.imitation)
+            .expect("the imitation's DMPs were built once")
+            .acceleration_scales()
     }
 
     fn motion_of(&self, out: &MultiRollout) -> Motion {
