@@ -189,8 +189,10 @@ fn reach_must_show(robot: &str) {
     for f in [
         "policy.json",
         "skill_curve.csv",
-        "skill_curve.png",
-        "skill_curve.svg",
+        "skill_objective.png",
+        "skill_objective.svg",
+        "skill_return.png",
+        "skill_return.svg",
         "summary.json",
         "trajectory.csv",
     ] {

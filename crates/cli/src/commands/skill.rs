@@ -47,8 +47,9 @@ pub struct SkillArgs {
     pub replay: Option<PathBuf>,
     /// Write trajectory.csv (t, then the controlled joints' URDF names; the first seed's
     /// final motion as simulated), policy.json (its primitives, for --replay),
-    /// summary.json and, with several seeds, skill_curve.{csv,svg,png} (median and IQR of
-    /// the return) into DIR.
+    /// summary.json and, with several seeds, skill_curve.csv, skill_return.{svg,png} and
+    /// skill_objective.{svg,png} (median and IQR of the return and of the first
+    /// objective) into DIR.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Write an MCAP log: the learning channels, the URDF (attached and on
@@ -170,6 +171,7 @@ fn run_skill(args: &SkillArgs) -> Result<()> {
             iterations: 0,
             stopped: false,
             curve: Vec::new(),
+            objective_curve: Vec::new(),
         }),
         None => {
             for &seed in &seeds {

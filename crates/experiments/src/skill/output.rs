@@ -34,7 +34,7 @@ pub fn seeds_of(shard: Shard, skill: &Skill) -> Result<Vec<u64>> {
 
 /// Writes the `--out` files in one step: `trajectory.csv` and `policy.json` of the first
 /// seed's final motion, `summary.json`, and with several seeds `skill_curve.csv` and
-/// `skill_curve.{svg,png}`.
+/// the figures `skill_return` and `skill_objective` (`.svg`, `.png`).
 pub fn write_outputs(
     dir: &Path,
     skill: &Skill,
@@ -55,36 +55,65 @@ pub fn write_outputs(
         std::fs::write(staging.join("policy.json"), &policy)?;
         std::fs::write(staging.join("summary.json"), &summary_text)?;
         if results.len() > 1 && results.iter().all(|(r, _)| !r.curve.is_empty()) {
-            let curves: Vec<&[(u64, f64)]> =
-                results.iter().map(|(r, _)| r.curve.as_slice()).collect();
-            let curve = QuartileCurve::of(&curves);
-            let mut csv = String::from("rollouts,median_return,q1_return,q3_return\n");
-            for i in 0..curve.x.len() {
-                writeln!(
-                    csv,
-                    "{},{},{},{}",
-                    curve.x[i], curve.median[i], curve.q1[i], curve.q3[i]
-                )?;
-            }
-            std::fs::write(staging.join("skill_curve.csv"), csv)?;
-            xy_plot(
-                &staging.join("skill_curve"),
-                &format!(
-                    "{} ({}, band: IQR)",
-                    skill.file.path.display(),
-                    skill.method.method.name()
-                ),
-                &Axes {
-                    x_label: "rollouts".into(),
-                    y_label: "return".into(),
-                    x_log: false,
-                    y_log: false,
-                },
-                &[curve.series(format!("median of {} seeds", results.len()))],
-            )?;
+            write_curves(staging, skill, results)?;
         }
         Ok(())
     })
+}
+
+/// `skill_curve.csv` and the figures `skill_return` and `skill_objective` (SVG and PNG
+/// each) in `dir`: over the seeds, the median and quartiles of the noise-free return and
+/// of the first objective's value against rollouts.
+fn write_curves(dir: &Path, skill: &Skill, results: &[(SeedResult, SkillOutcome)]) -> Result<()> {
+    let of = |f: &dyn Fn(&SeedResult) -> &[(u64, f64)]| {
+        let curves: Vec<&[(u64, f64)]> = results.iter().map(|(r, _)| f(r)).collect();
+        QuartileCurve::of(&curves)
+    };
+    let ret = of(&|r| r.curve.as_slice());
+    let obj = of(&|r| r.objective_curve.as_slice());
+    let first = &skill.task.objectives()[0];
+    let column = format!("{}_{}", first.kind(), first.unit());
+    let mut csv = format!(
+        "rollouts,median_return,q1_return,q3_return,median_{column},q1_{column},q3_{column}\n"
+    );
+    for i in 0..ret.x.len().min(obj.x.len()) {
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{}",
+            ret.x[i], ret.median[i], ret.q1[i], ret.q3[i], obj.median[i], obj.q1[i], obj.q3[i]
+        )?;
+    }
+    std::fs::write(dir.join("skill_curve.csv"), csv)?;
+    let title = |what: &str| {
+        format!(
+            "{} {what} ({}, band: IQR)",
+            skill.file.path.display(),
+            skill.method.method.name()
+        )
+    };
+    let name = format!("median of {} seeds", results.len());
+    for (stem, what, y_label, curve) in [
+        ("skill_return", "return", "return".to_string(), &ret),
+        (
+            "skill_objective",
+            first.kind(),
+            format!("{} {}", first.kind(), first.unit()),
+            &obj,
+        ),
+    ] {
+        xy_plot(
+            &dir.join(stem),
+            &title(what),
+            &Axes {
+                x_label: "rollouts".into(),
+                y_label,
+                x_log: false,
+                y_log: false,
+            },
+            &[curve.series(name.clone())],
+        )?;
+    }
+    Ok(())
 }
 
 /// The exact results of a skill shard (`shard.bin`).

@@ -131,6 +131,8 @@ pub struct SeedResult {
     pub stopped: bool,
     /// (rollouts, noise-free return) at every update.
     pub curve: Vec<(u64, f64)>,
+    /// (rollouts, the first objective's noise-free value in its unit) at every update.
+    pub objective_curve: Vec<(u64, f64)>,
 }
 
 fn io_error(file: &TaskFile, key: &str, path: &Path, e: impl std::fmt::Display) -> TaskFileError {
@@ -478,8 +480,11 @@ impl Skill {
         let mut progress = ProgressObserver::new(self.rollouts, &format!("skill seed {seed}"));
         let mut stop = InterruptObserver(Arc::clone(interrupt));
         let mut curve = Vec::new();
+        let mut objective_curve = Vec::new();
         let mut record = |info: &IterationInfo<'_>| {
             curve.push((info.rollouts, info.noise_free_return));
+            let first = info.extras.iter().find(|(n, _)| *n == "objective0");
+            objective_curve.push((info.rollouts, first.map_or(f64::NAN, |e| e.1)));
             ControlFlow::Continue(())
         };
         let mut observers: Vec<&mut dyn Observer> = vec![&mut progress, &mut stop, &mut record];
@@ -496,6 +501,7 @@ impl Skill {
             iterations: r.iterations,
             stopped: r.stopped,
             curve,
+            objective_curve,
         })
     }
 
