@@ -1,5 +1,5 @@
 //! A skill on a user's own robot (docs/skill.md): one DMP per controlled joint of a
-//! [`Chain`] (one shared canonical system, as the T-ball's, Section 5.2), fitted to a
+//! [`Chain`](crate::chain::Chain) (one shared canonical system, as the T-ball's, Section 5.2), fitted to a
 //! demonstration by one-shot imitation, driving a [`ChainSim`] episode, scored by weighted
 //! objectives on the tool point and the motion.
 //!
