@@ -236,7 +236,7 @@ pub const EXTRAS_FIELDS: &[(&str, &str)] = &[
     ),
     (
         "diverged",
-        "skill: 1 if the simulation diverged, 0 otherwise",
+        "skill and T-ball: 1 if the simulation diverged (a miss), 0 otherwise",
     ),
     (
         "objective0",
