@@ -223,3 +223,51 @@ rollouts = 300
         ["error_m", "error_m", "rad2_per_s3", "s", "rad2_per_s5"]
     );
 }
+
+/// A hit with a landing target, struck by a box and by a sphere on the Panda's hand: the
+/// objective is the miss from the target (`miss_m`), which learning makes smaller.
+#[test]
+fn a_hit_aims_at_a_landing_target_with_a_box_or_a_sphere() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let task = std::fs::read_to_string(root.join("tasks/panda_hit.toml")).unwrap();
+    let task = task
+        .replace(
+            "\"../robots/panda/panda.urdf\"",
+            &format!("\"{}\"", root.join("robots/panda/panda.urdf").display()),
+        )
+        .replace(
+            "\"panda_hit_demo.csv\"",
+            &format!("\"{}\"", root.join("tasks/panda_hit_demo.csv").display()),
+        )
+        .replace(
+            "weight = 1000.0",
+            "target = [1.5, -1.2, 0.0]\nweight = 1000.0",
+        )
+        .replace("rollouts = 500", "rollouts = 300");
+    let dir = tempfile::tempdir().unwrap();
+    for shape in [
+        "kind = \"box\"\nsize = [0.06, 0.06, 0.5]",
+        // Where the bat's axis passes the ball (83 % of its length).
+        "kind = \"sphere\"\nradius = 0.08\norigin = [0.0, 0.0, 0.465]",
+    ] {
+        let mut text = task.replace("kind = \"cylinder\"\nradius = 0.03\nlength = 0.5", shape);
+        if shape.contains("origin") {
+            text = text.replacen("origin = [0.0, 0.0, 0.3]", "", 1);
+        }
+        assert_ne!(text, task, "the tool shape is replaced");
+        let path = dir.path().join("target.toml");
+        std::fs::write(&path, text).unwrap();
+        let skill = Skill::load(&path, &Overrides::default()).unwrap();
+        assert_eq!(skill.task.objectives()[0].unit(), "miss_m");
+        let imitation = skill.outcome(skill.task.imitation_theta()).unwrap();
+        let r = skill
+            .learn_seed(0, &mut [], &Arc::new(AtomicBool::new(false)))
+            .unwrap();
+        let o = skill.outcome(&r.theta).unwrap();
+        let (before, after) = (imitation.ball.unwrap(), o.ball.unwrap());
+        eprintln!("{shape:?}: miss {:?} -> {:?}", before.miss, after.miss);
+        assert!(after.hit);
+        assert!(after.miss.unwrap() < 0.5 * before.miss.unwrap());
+        assert_eq!(o.values[0], after.miss.unwrap());
+    }
+}
