@@ -35,9 +35,9 @@ enum Command {
     Learn(learn::LearnArgs),
     /// Compare the paper's five estimators and five parameter-space methods on both representations and tasks (Figs. 2-4).
     Compare(compare::CompareArgs),
-    /// Join the shards of a sharded compare or tball (--shard K/N) into the unsharded outputs.
+    /// Join the shards of a sharded compare, tball or skill (--shard K/N) into the unsharded outputs.
     Merge(merge::MergeArgs),
-    /// Print a Slurm job-array script that runs a compare or tball as shards, then merges them.
+    /// Print a Slurm job-array script that runs a compare, tball or skill as shards, then merges them.
     Slurm(slurm::SlurmArgs),
     /// Draw the Fig. 2-4 plots from an MCAP log written by learn or compare.
     Plot(plot::PlotArgs),

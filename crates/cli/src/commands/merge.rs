@@ -3,7 +3,8 @@
 //! --shard K/N` ([`motorskill_experiments::compare::merge`]) the results
 //! table, tuning table, figures and log; of `tball --shard K/N`
 //! ([`motorskill_experiments::tball_shard::merge`]) the curves and the
-//! summary.
+//! summary; of `skill --shard K/N` ([`motorskill_experiments::skill::output::merge`])
+//! the `--out` files.
 
 use anyhow::{Result, bail};
 

@@ -1,7 +1,8 @@
 //! One module per `motorskill` command: its clap arguments, the wiring of
 //! the library (experiments, run log, plots, settings) and what it prints.
 //! Commands do not use one another, except that `slurm` parses the options
-//! of the commands it shards (`compare`, `tball`) as they will.
+//! of the commands it shards (`compare`, `tball`, `skill`) as they will, and
+//! resolves `tball`'s task file as `tball` does.
 
 pub mod accuracy;
 pub mod compare;

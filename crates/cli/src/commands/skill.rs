@@ -27,8 +27,9 @@ pub struct SkillArgs {
     /// (docs/skill.md).
     #[arg(long, value_name = "FILE.toml")]
     pub task: PathBuf,
-    /// Learning method, overriding the task file's `learn.method` (one of the catalog's,
-    /// listed by `motorskill tball --help`) [default: the file's, else pibb].
+    /// Learning method, overriding the task file's `learn.method`; with learnable goals
+    /// (the default for a reach or via) one that explores the parameters [default: the
+    /// file's, else pibb].
     #[arg(long, value_parser = MethodParser, value_name = "METHOD")]
     pub method: Option<MethodKind>,
     /// Learning rollouts per seed, overriding `learn.rollouts` [default: the file's, else 500].

@@ -1,4 +1,4 @@
-//! `motorskill slurm --shards N --out DIR -- compare|tball [OPTIONS]`:
+//! `motorskill slurm --shards N --out DIR -- compare|tball|skill [OPTIONS]`:
 //! prints the Slurm job-array script of a sharded run and its merge
 //! ([`motorskill_experiments::slurm`]), after checking the command's options
 //! and the shard count as the shards will.
