@@ -2,7 +2,8 @@
 //!
 //! * [`commands`]: one module per command (clap arguments, wiring, printing);
 //!   the `motorskill` binary (`src/main.rs`) only parses and dispatches;
-//! * [`urdf_guard`]: the URDF pre-scan.
+//! * [`urdf_guard`]: the URDF pre-scan (from `motorskill-io`, where the skill
+//!   runner's library uses it too).
 //!
 //! The libraries it wires together live in crates of their own: the
 //! experiments and the settings of a run (`motorskill-experiments`), the MCAP
@@ -15,4 +16,4 @@
 #![warn(missing_docs)]
 
 pub mod commands;
-pub mod urdf_guard;
+pub use motorskill_io::urdf_guard;

@@ -11,6 +11,8 @@
 //!   cleanup of temporary files on a second signal;
 //! * [`stdio`]: printing to stdout and stderr that never panics (a closed
 //!   stdout ends the process quietly with exit code 141);
+//! * [`urdf_guard`]: the URDF pre-scan (size, nesting and counts) before any
+//!   XML parser sees a file;
 //! * [`util`]: rayon's thread count, long values cut in messages;
 //! * [`error_line`]: an error and its causes as the one line a command prints.
 //!
@@ -24,6 +26,7 @@ pub mod limits;
 pub mod output;
 pub mod signals;
 pub mod stdio;
+pub mod urdf_guard;
 pub mod util;
 
 /// An error and its causes as one line, `outer: cause: …`. A cause whose

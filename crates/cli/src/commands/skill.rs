@@ -33,14 +33,14 @@ pub struct SkillArgs {
     #[arg(long, value_parser = MethodParser, value_name = "METHOD")]
     pub method: Option<MethodKind>,
     /// Learning rollouts per seed, overriding `learn.rollouts` [default: the file's, else 500].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rollouts: Option<u64>,
     /// The first seed, overriding `learn.seed` [default: the file's, else 0].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub seed: Option<u64>,
     /// Learn from this many seeds (seed, seed+1, ...), overriding `learn.seeds`; the
     /// summary gives each seed and the median of each objective [default: the file's, else 1].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub seeds: Option<u64>,
     /// Do not learn: simulate the primitives of a policy.json written by an earlier run's
     /// --out (the same summary as that run's final motion).
@@ -61,7 +61,7 @@ pub struct SkillArgs {
     #[arg(long)]
     pub json: bool,
     /// Worker threads, 0 = all cores (results do not depend on it).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub threads: usize,
     /// Run only shard K of N of the seeds (K from 0) and write its results for
     /// `motorskill merge` into --out.
@@ -73,8 +73,10 @@ pub struct SkillArgs {
 /// Runs `motorskill skill`. An `--out` folder this run creates is removed again if the
 /// run fails (kept, with what was learned, after a signal).
 pub fn run(args: &SkillArgs) -> Result<()> {
-    let created = args.out.as_ref().filter(|d| !d.exists());
-    let result = run_skill(args);
+    // Set once this run has made the --out folder and holds its lock: only then is the
+    // folder this run's to take back (not one another run made, nor a symlink).
+    let mut created = None;
+    let result = run_skill(args, &mut created);
     if let (Err(e), Some(dir)) = (&result, created)
         && !e.chain().any(|c| c.is::<Interrupted>())
     {
@@ -120,8 +122,12 @@ fn one_line(args: &SkillArgs, summary: &serde_json::Value, elapsed: f64) -> Stri
     )
 }
 
-fn run_skill(args: &SkillArgs) -> Result<()> {
+fn run_skill(args: &SkillArgs, created: &mut Option<PathBuf>) -> Result<()> {
     check_threads(args.threads)?;
+    let log_to_stdout = args.log.as_deref() == Some(std::path::Path::new("-"));
+    if log_to_stdout && args.json {
+        bail!("--log - and --json would both write to stdout; give the log a file name");
+    }
     if args.replay.is_some() && (args.shard.is_some() || args.seeds.is_some()) {
         bail!("invalid options: --replay simulates one policy; it takes no --shard or --seeds");
     }
@@ -147,9 +153,30 @@ fn run_skill(args: &SkillArgs) -> Result<()> {
     };
     let _folder_lock = match &args.out {
         Some(dir) => {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-            Some(lock_folder(dir, &[])?)
+            // `create_dir` (not `_all`) tells whether this run made the folder, even
+            // when another run starts into the same new folder at the same time.
+            let made = match std::fs::create_dir(dir) {
+                Ok(()) => true,
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => false,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                    std::fs::create_dir_all(dir).with_context(|| {
+                        format!("cannot create output directory {}", dir.display())
+                    })?;
+                    true
+                }
+                Err(e) => {
+                    return Err(anyhow::anyhow!(
+                        "cannot create output directory {}: {}",
+                        dir.display(),
+                        motorskill_io::output::io_reason(&e)
+                    ));
+                }
+            };
+            let lock = lock_folder(dir, &[])?;
+            if made {
+                *created = Some(dir.clone());
+            }
+            Some(lock)
         }
         None => None,
     };
@@ -235,15 +262,20 @@ fn run_skill(args: &SkillArgs) -> Result<()> {
         (Some(dir), None) => write_outputs(dir, &skill, &pairs, &summary, interrupted)?,
         _ => {}
     }
+    let mut written = None;
     if let Some(mut l) = log {
         if let Some((_, first)) = pairs.first() {
             log_motions(&mut l, &skill, &imitation, first, pairs[0].0.seed)?;
         }
         l.set_results(&summary);
         l.finish_in_place()?;
+        written = l.written().map(std::path::Path::to_path_buf);
     }
     if args.json {
         motorskill_io::stdio::outln(&summary.to_string())?;
+    } else if log_to_stdout {
+        // stdout holds the log.
+        motorskill_io::stdio::err(&one_line(args, &summary, elapsed));
     } else {
         motorskill_io::stdio::outln(&one_line(args, &summary, elapsed))?;
     }
@@ -254,9 +286,12 @@ fn run_skill(args: &SkillArgs) -> Result<()> {
         return Err(Interrupted {
             signal,
             message: format!(
-                "kept the updates of {} of {} seeds, the last one stopped early",
+                "kept the updates of {} of {} seeds, the last one stopped early{}",
                 results.len(),
-                seeds.len()
+                seeds.len(),
+                written
+                    .map(|p| format!("; log written to {}", p.display()))
+                    .unwrap_or_default()
             ),
         }
         .into());

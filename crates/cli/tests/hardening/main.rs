@@ -22,4 +22,5 @@ mod folders;
 mod inputs;
 mod outputs;
 mod signals;
+mod skill;
 mod support;

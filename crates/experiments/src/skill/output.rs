@@ -51,9 +51,19 @@ pub fn write_outputs(
     let policy = serde_json::to_string_pretty(&skill.policy(&first.theta))? + "\n";
     let summary_text = serde_json::to_string_pretty(summary)? + "\n";
     install_with(dir, partial, |staging| {
-        std::fs::write(staging.join("trajectory.csv"), &trajectory)?;
-        std::fs::write(staging.join("policy.json"), &policy)?;
-        std::fs::write(staging.join("summary.json"), &summary_text)?;
+        for (name, text) in [
+            ("trajectory.csv", &trajectory),
+            ("policy.json", &policy),
+            ("summary.json", &summary_text),
+        ] {
+            std::fs::write(staging.join(name), text).map_err(|e| {
+                anyhow::anyhow!(
+                    "cannot write {}: {}",
+                    dir.join(name).display(),
+                    motorskill_io::output::io_reason(&e)
+                )
+            })?;
+        }
         if results.len() > 1 && results.iter().all(|(r, _)| !r.curve.is_empty()) {
             write_curves(staging, skill, results)?;
         }
@@ -83,7 +93,8 @@ fn write_curves(dir: &Path, skill: &Skill, results: &[(SeedResult, SkillOutcome)
             ret.x[i], ret.median[i], ret.q1[i], ret.q3[i], obj.median[i], obj.q1[i], obj.q3[i]
         )?;
     }
-    std::fs::write(dir.join("skill_curve.csv"), csv)?;
+    std::fs::write(dir.join("skill_curve.csv"), csv)
+        .with_context(|| "cannot write skill_curve.csv".to_string())?;
     let title = |what: &str| {
         format!(
             "{} {what} ({}, band: IQR)",

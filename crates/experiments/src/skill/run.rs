@@ -28,8 +28,8 @@ pub const MAX_STEPS: usize = 100_000;
 /// Most physics steps per policy step.
 pub const MAX_SUBSTEPS: usize = 1000;
 
-/// Largest URDF a task may name (bytes).
-pub const MAX_URDF_BYTES: u64 = 64 << 20;
+/// Largest `policy.json` read by `--replay` (bytes).
+pub const MAX_POLICY_BYTES: u64 = 64 << 20;
 
 /// σ0 of the methods that explore in parameter space when the task file gives none, in
 /// the scaled coordinates of [`Skill::make_method`] (rad/s² RMS of the accelerations a
@@ -146,10 +146,31 @@ impl Skill {
     pub fn load(path: &Path, overrides: &Overrides) -> Result<Self, TaskFileError> {
         let file = TaskFile::load(path)?;
         let robot = &file.robot;
-        // The URDF's own problems (not a regular file, too large, not UTF-8) named
-        // through the task file's key.
-        let urdf = super::task::read_text(&robot.urdf, MAX_URDF_BYTES)
-            .map_err(|e| file.error_at("robot.urdf", e.to_string()))?;
+        // The URDF's own problems (not a regular file, too large, not UTF-8, nested
+        // too deep for the parser's stack, too many elements) named through the task
+        // file's key: the pre-scan `motorskill tball --urdf` uses.
+        // A task file's URDF is a regular file (a FIFO named there would block the run).
+        match std::fs::metadata(&robot.urdf) {
+            Ok(m) if !m.is_file() => {
+                return Err(io_error(
+                    &file,
+                    "robot.urdf",
+                    &robot.urdf,
+                    "not a regular file",
+                ));
+            }
+            Err(e) => {
+                return Err(io_error(
+                    &file,
+                    "robot.urdf",
+                    &robot.urdf,
+                    format!("cannot read: {e}"),
+                ));
+            }
+            Ok(_) => {}
+        }
+        let urdf = motorskill_io::urdf_guard::read_urdf(&robot.urdf)
+            .map_err(|e| file.error_at("robot.urdf", format!("{e:#}")))?;
         let chain =
             Chain::from_urdf_str(&urdf, robot.base.as_deref(), &robot.tool).map_err(|e| {
                 let key = match &e {
@@ -586,6 +607,7 @@ impl Skill {
             "final": results.first().map(|(_, o)| self.outcome_json(o)),
             "median": medians,
             "seeds": seeds,
+            "interrupted": results.iter().any(|(r, _)| r.stopped),
             "elapsed_s": elapsed,
         })
     }
@@ -597,7 +619,7 @@ impl Skill {
 
     /// θ of a `policy.json`, checked against the task.
     pub fn replay_theta(&self, path: &Path) -> Result<Vec<f64>, TaskFileError> {
-        let text = super::task::read_text(path, MAX_URDF_BYTES)?;
+        let text = super::task::read_text(path, MAX_POLICY_BYTES)?;
         let policy: SkillPolicy = serde_json::from_str(&text)
             .map_err(|e| TaskFileError::new(path, Some(e.line()), None, e.to_string()))?;
         self.task.theta_of(&policy).map_err(|e| {

@@ -17,7 +17,7 @@ use std::path::Path;
 
 use anyhow::{Result, bail};
 
-use motorskill_io::limits::{MAX_URDF_BYTES, read_text_limited};
+use crate::limits::{MAX_URDF_BYTES, read_text_limited};
 
 /// Deepest element nesting accepted (a URDF needs about 5: robot, link,
 /// visual, geometry, mesh).
@@ -217,7 +217,7 @@ mod tests {
         assert!(check_urdf_text(&deep, "deep.urdf").is_err());
         assert!(check_urdf_text(urdf, "ok.urdf").is_ok());
         assert_eq!(nesting_depth("<a><b", 10), 1);
-        let counts = scan(motorskill_sim::tball::ARM7_URDF, MAX_URDF_DEPTH);
+        let counts = scan(include_str!("../../../robots/arm7.urdf"), MAX_URDF_DEPTH);
         assert_eq!((counts.links, counts.joints), (9, 8), "{counts:?}");
         assert!(counts.shapes >= 18 && counts.shapes < 40, "{counts:?}");
         let boxes = format!(
