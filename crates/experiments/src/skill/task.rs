@@ -85,7 +85,19 @@ impl TaskFileError {
 /// collapsed, very long words cut.
 fn one_line(text: &str) -> String {
     let joined = text.split_whitespace().collect::<Vec<_>>().join(" ");
-    motorskill_io::util::cut_long(&joined)
+    // Control characters from a bad input (NUL bytes of a zeroed file) shown escaped.
+    let shown: String = joined
+        .chars()
+        .flat_map(|c| {
+            let escaped: Vec<char> = if c.is_control() {
+                c.escape_default().collect()
+            } else {
+                vec![c]
+            };
+            escaped
+        })
+        .collect();
+    motorskill_io::util::cut_long(&shown)
 }
 
 /// Reads `path` as UTF-8 text of at most `max` bytes. A directory, a device or a FIFO is `not a regular file`.
