@@ -238,3 +238,50 @@ fn tball_runs_its_task_file() {
         fails_with(&["tball", "--task", &path], want);
     }
 }
+
+/// A failed run takes back only an --out folder it made itself: a dangling symbolic link
+/// given as --out stays, and so does a folder it did not make.
+#[test]
+fn a_failed_tball_run_removes_only_its_own_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let link = dir.path().join("o");
+    std::os::unix::fs::symlink(dir.path().join("nowhere"), &link).unwrap();
+    let missing_log = dir.path().join("no/such/folder/t.mcap");
+    let out = motorskill()
+        .args(["tball", "--rollouts", "15", "--out"])
+        .arg(&link)
+        .arg("--log")
+        .arg(&missing_log)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    // A new folder of its own is taken back after a later failure (the log's folder
+    // is missing), an existing one is kept.
+    let fresh = dir.path().join("fresh");
+    let out = motorskill()
+        .args(["tball", "--rollouts", "15", "--out"])
+        .arg(&fresh)
+        .arg("--log")
+        .arg(&missing_log)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!fresh.exists(), "the folder this run made is taken back");
+    let kept = dir.path().join("kept");
+    std::fs::create_dir(&kept).unwrap();
+    let out = motorskill()
+        .args(["tball", "--rollouts", "15", "--out"])
+        .arg(&kept)
+        .arg("--log")
+        .arg(&missing_log)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(kept.is_dir(), "a folder the run did not make is kept");
+}

@@ -25,6 +25,43 @@ pub struct FolderLock {
     _locks: Vec<PathLock>,
 }
 
+/// Makes the output folder `dir` if it is missing (its parents too) and locks it
+/// ([`lock_folder`]); the flag says whether this call made it: only then is the folder
+/// the caller's to remove again after a failure. `create_dir` (not `_all`) decides, so
+/// two runs starting into the same new folder cannot both take it for their own, and a
+/// dangling symbolic link is an error, never a folder to remove.
+pub fn make_and_lock(dir: &Path) -> Result<(FolderLock, bool)> {
+    let cannot = |e: &std::io::Error| {
+        anyhow::anyhow!(
+            "cannot create output directory {}: {}",
+            dir.display(),
+            crate::output::io_reason(e)
+        )
+    };
+    let made = match std::fs::create_dir(dir) {
+        Ok(()) => true,
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => false,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
+                std::fs::create_dir_all(parent).map_err(|e| cannot(&e))?;
+            }
+            match std::fs::create_dir(dir) {
+                Ok(()) => true,
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => false,
+                Err(e) => return Err(cannot(&e)),
+            }
+        }
+        Err(e) => return Err(cannot(&e)),
+    };
+    if !dir.is_dir() {
+        anyhow::bail!(
+            "cannot create output directory {}: not a directory",
+            dir.display()
+        );
+    }
+    Ok((lock_folder(dir, &[])?, made))
+}
+
 /// Locks writing into `dir` (an existing folder) and writing each of
 /// `names` in it; fails at once, in one line, if another motorskill run
 /// holds one of them.

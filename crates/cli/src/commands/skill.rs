@@ -14,7 +14,6 @@ use motorskill_experiments::settings::MethodParser;
 use motorskill_experiments::shard::Shard;
 use motorskill_experiments::skill::output::{log_motions, seeds_of, write_outputs, write_shard};
 use motorskill_experiments::skill::run::{Overrides, SeedResult, Skill};
-use motorskill_io::install::lock_folder;
 use motorskill_io::limits::check_threads;
 use motorskill_io::signals::Interrupted;
 use motorskill_io::util::init_threads;
@@ -153,26 +152,7 @@ fn run_skill(args: &SkillArgs, created: &mut Option<PathBuf>) -> Result<()> {
     };
     let _folder_lock = match &args.out {
         Some(dir) => {
-            // `create_dir` (not `_all`) tells whether this run made the folder, even
-            // when another run starts into the same new folder at the same time.
-            let made = match std::fs::create_dir(dir) {
-                Ok(()) => true,
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => false,
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                    std::fs::create_dir_all(dir).with_context(|| {
-                        format!("cannot create output directory {}", dir.display())
-                    })?;
-                    true
-                }
-                Err(e) => {
-                    return Err(anyhow::anyhow!(
-                        "cannot create output directory {}: {}",
-                        dir.display(),
-                        motorskill_io::output::io_reason(&e)
-                    ));
-                }
-            };
-            let lock = lock_folder(dir, &[])?;
+            let (lock, made) = motorskill_io::install::make_and_lock(dir)?;
             if made {
                 *created = Some(dir.clone());
             }

@@ -28,7 +28,6 @@ use motorskill_experiments::tball::{
 use motorskill_experiments::tball_file::TballDefinition;
 use motorskill_experiments::tball_methods::{MethodFlags, build, dof_weight_scales, resolve};
 use motorskill_experiments::tball_shard::{seeds_of, write_shard};
-use motorskill_io::install::lock_folder;
 use motorskill_io::limits::{
     MAX_BATCH, MAX_SIGMA, MAX_SIZE, MIN_POSITIVE, check_batch_memory, check_count, check_range,
     check_threads,
@@ -273,8 +272,10 @@ fn build_sim_from(
 /// again if the run fails (it is kept, with what was learned, after a
 /// signal).
 pub fn run(args: &TballArgs) -> Result<()> {
-    let created = args.out.as_ref().filter(|d| !d.exists());
-    let result = run_tball(args);
+    // Set once this run has made the --out folder and holds its lock: only then is the
+    // folder this run's to take back (not one another run made, nor a symlink).
+    let mut created = None;
+    let result = run_tball(args, &mut created);
     if let (Err(e), Some(dir)) = (&result, created)
         && !e.chain().any(|c| c.is::<Interrupted>())
     {
@@ -513,7 +514,7 @@ fn print_summary(
     Ok(())
 }
 
-fn run_tball(args: &TballArgs) -> Result<()> {
+fn run_tball(args: &TballArgs, created: &mut Option<PathBuf>) -> Result<()> {
     let (resolved_args, def) = resolve_task(args)?;
     let args = &resolved_args;
     check_counts(args)?;
@@ -531,10 +532,12 @@ fn run_tball(args: &TballArgs) -> Result<()> {
     // The folder locked for the whole run: a second run into it stops at once.
     let _folder_lock = match &args.out {
         Some(dir) => {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+            let (lock, made) = motorskill_io::install::make_and_lock(dir)?;
+            if made {
+                *created = Some(dir.clone());
+            }
             check_writable(&dir.join("tball_curve.csv"))?;
-            Some(lock_folder(dir, &[])?)
+            Some(lock)
         }
         None => None,
     };
