@@ -422,44 +422,6 @@ fn i23_a_closed_pipe_on_log_dash_is_a_quiet_141() {
     assert!(out.stderr.is_empty(), "{}", text(&out.stderr));
 }
 
-/// A 256 kB tmpfs filled to the last byte, or `None` where it cannot be
-/// mounted (not root, no mount namespace): unmounted when dropped.
-struct FullDisk {
-    dir: tempfile::TempDir,
-}
-
-impl FullDisk {
-    fn mount() -> Option<Self> {
-        let dir = tempfile::tempdir().ok()?;
-        let ok = Std::new("mount")
-            .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
-            .arg(dir.path())
-            .stderr(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success());
-        if !ok {
-            return None;
-        }
-        let disk = FullDisk { dir };
-        // Fill it: one file of zeros until the disk refuses.
-        let mut f = std::fs::File::create(disk.dir.path().join("filler")).unwrap();
-        let block = vec![0u8; 4096];
-        use std::io::Write as _;
-        while f.write_all(&block).is_ok() {}
-        Some(disk)
-    }
-
-    fn path(&self) -> &Path {
-        self.dir.path()
-    }
-}
-
-impl Drop for FullDisk {
-    fn drop(&mut self) {
-        let _ = Std::new("umount").arg(self.dir.path()).status();
-    }
-}
-
 #[test]
 fn i23_a_full_disk_keeps_the_os_reason_and_user_facing_names() {
     let Some(disk) = FullDisk::mount() else {

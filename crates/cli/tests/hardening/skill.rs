@@ -552,44 +552,6 @@ fn skill_closed_or_full_stdout() {
     assert!(err.contains("No space left"), "{err}");
 }
 
-/// A 256 kB tmpfs filled to the last byte, or `None` where it cannot be
-/// mounted (not root, no mount namespace): unmounted when dropped. (The
-/// suite's own is private to outputs.rs.)
-struct FullDisk {
-    dir: tempfile::TempDir,
-}
-
-impl FullDisk {
-    fn mount() -> Option<Self> {
-        let dir = tempfile::tempdir().ok()?;
-        let ok = Std::new("mount")
-            .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
-            .arg(dir.path())
-            .stderr(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success());
-        if !ok {
-            return None;
-        }
-        let disk = FullDisk { dir };
-        let mut f = std::fs::File::create(disk.dir.path().join("filler")).unwrap();
-        let block = vec![0u8; 4096];
-        use std::io::Write as _;
-        while f.write_all(&block).is_ok() {}
-        Some(disk)
-    }
-
-    fn path(&self) -> &Path {
-        self.dir.path()
-    }
-}
-
-impl Drop for FullDisk {
-    fn drop(&mut self) {
-        let _ = Std::new("umount").arg(self.dir.path()).status();
-    }
-}
-
 #[test]
 fn skill_a_full_disk_is_one_line_and_leaves_nothing() {
     let Some(disk) = FullDisk::mount() else {

@@ -121,3 +121,41 @@ pub(crate) fn long_learn_with(log: &Path) -> Vec<String> {
 pub(crate) fn strs(v: &[String]) -> Vec<&str> {
     v.iter().map(String::as_str).collect()
 }
+
+/// A 256 kB tmpfs filled to the last byte, or `None` where it cannot be
+/// mounted (not root, no mount namespace): unmounted when dropped.
+pub(crate) struct FullDisk {
+    dir: tempfile::TempDir,
+}
+
+impl FullDisk {
+    pub(crate) fn mount() -> Option<Self> {
+        let dir = tempfile::tempdir().ok()?;
+        let ok = Std::new("mount")
+            .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
+            .arg(dir.path())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if !ok {
+            return None;
+        }
+        let disk = FullDisk { dir };
+        // Fill it: one file of zeros until the disk refuses.
+        let mut f = std::fs::File::create(disk.dir.path().join("filler")).unwrap();
+        let block = vec![0u8; 4096];
+        use std::io::Write as _;
+        while f.write_all(&block).is_ok() {}
+        Some(disk)
+    }
+
+    pub(crate) fn path(&self) -> &Path {
+        self.dir.path()
+    }
+}
+
+impl Drop for FullDisk {
+    fn drop(&mut self) {
+        let _ = Std::new("umount").arg(self.dir.path()).status();
+    }
+}
