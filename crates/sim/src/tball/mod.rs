@@ -25,6 +25,7 @@ mod dynamics;
 mod episode;
 mod error;
 mod kinematics;
+mod mass;
 mod motion;
 mod recording;
 mod sim;
