@@ -75,13 +75,30 @@ pub fn write_shard(
             })
             .collect(),
     };
-    let units = runs
-        .iter()
-        .map(|r| format!("seed{}", r.outcome.seed))
-        .collect();
+    let seeds: Vec<u64> = runs.iter().map(|r| r.outcome.seed).collect();
     let rollouts: u64 = runs.iter().map(|r| r.outcome.rollouts).sum();
+    install_seed_shard(
+        dir, "tball", shard, options, &seeds, rollouts, elapsed_s, &data,
+    )
+}
+
+/// Writes a finished shard of a run dealt by seed (`tball`, `skill`) into `dir` in one
+/// step: the manifest of `command` with units `seed{n}` and the rollouts run as its
+/// totals, and `data` as `shard.bin`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn install_seed_shard(
+    dir: &Path,
+    command: &str,
+    shard: Shard,
+    options: &impl Serialize,
+    seeds: &[u64],
+    rollouts: u64,
+    elapsed_s: f64,
+    data: &impl Serialize,
+) -> Result<()> {
+    let units = seeds.iter().map(|s| format!("seed{s}")).collect();
     let manifest = Manifest::new(
-        "tball",
+        command,
         shard,
         options,
         units,
@@ -89,7 +106,7 @@ pub fn write_shard(
         elapsed_s,
     )?;
     install_with(dir, false, |staging| {
-        crate::shard::write_shard(staging, manifest, &data).map(|_| ())
+        crate::shard::write_shard(staging, manifest, data).map(|_| ())
     })
 }
 

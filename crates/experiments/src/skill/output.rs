@@ -15,11 +15,11 @@ use anyhow::{Context, Result, bail};
 use motorskill_plot::{Axes, xy_plot};
 use motorskill_sim::skill_task::SkillOutcome;
 use serde::{Deserialize, Serialize};
-use serde_json::{Value, json};
+use serde_json::Value;
 
 use super::run::{SeedResult, Skill, trajectory_csv};
 pub use super::scene::log_motions;
-use crate::shard::{Manifest, Shard, ShardDir, check_count, check_out, check_set, plan, read_data};
+use crate::shard::{Shard, ShardDir, check_count, check_out, check_set, plan, read_data};
 use crate::tball::{QuartileCurve, install_with};
 
 /// The options a skill shard keeps for itself.
@@ -149,19 +149,11 @@ pub fn write_shard(
         imitation_theta: skill.task.imitation_theta().to_vec(),
         seeds: results.to_vec(),
     };
-    let units = results.iter().map(|r| format!("seed{}", r.seed)).collect();
+    let seeds: Vec<u64> = results.iter().map(|r| r.seed).collect();
     let rollouts: u64 = results.iter().map(|r| r.rollouts).sum();
-    let manifest = Manifest::new(
-        "skill",
-        shard,
-        options,
-        units,
-        json!({ "rollouts": rollouts }),
-        elapsed_s,
-    )?;
-    install_with(dir, false, |staging| {
-        crate::shard::write_shard(staging, manifest, &data).map(|_| ())
-    })
+    crate::tball_shard::install_seed_shard(
+        dir, "skill", shard, options, &seeds, rollouts, elapsed_s, &data,
+    )
 }
 
 /// The merged skill run: its summary, and whether the sweep asked for `--json`.
