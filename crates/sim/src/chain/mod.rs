@@ -69,10 +69,4 @@ pub enum ChainError {
         /// What is wrong.
         message: String,
     },
-    /// The simulation produced a non-finite state.
-    #[error("the simulation diverged at t = {time:.3} s")]
-    Diverged {
-        /// When (s).
-        time: f64,
-    },
 }
